@@ -1,0 +1,8 @@
+# Progress of a running optimisation, one message per generation (and per phase change).
+std_msgs/Header header        # wall-clock time of the report
+string phase                  # sampling, fitting, searching, verifying, done, cancelled or failed
+uint32 generation             # current generation (0 outside the search)
+uint32 generations            # total generations of the search
+uint64 evaluations            # objective evaluations so far [1]
+float64 hypervolume           # hypervolume of the current front against the run's reference point [m/s^2 Hz]
+float64 elapsed               # wall time since the request was accepted [s]
