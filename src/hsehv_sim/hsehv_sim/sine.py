@@ -1,0 +1,238 @@
+"""The paper's case: sinusoidal rail excitation (eq 13) at constant speed, many designs at once.
+
+With the lower shoes at height ``v t`` and the upper shoes ``L`` above them, every shoe reads
+``A sin(kappa h)`` with ``kappa = 2 pi / wavelength``, so the load is exactly sinusoidal at
+``omega = kappa v`` and precise integration with the exact particular solution has no load error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .car import CarParameters
+from .errors import InvalidParameterError
+from .pim import sine_particular, transition_matrix
+from .statespace import design_arrays, point_row, state_matrix_from
+
+BLOCK = 128
+"""Samples per block in the batch evaluation (powers T^0..T^(BLOCK-1) are kept per design)."""
+CHUNK = 2048
+"""Designs per chunk in the batch evaluation (keeps the block arrays in cache)."""
+
+
+@dataclass
+class SineSystem:
+    """Matrices of the sinusoidally excited model for a flat array of D designs."""
+
+    h: np.ndarray
+    """State matrices H, (D, 4, 4)."""
+    zp: np.ndarray
+    """Complex amplitudes Z of the particular state, ``zp(t) = Im(Z e^{i w t})``, (D, 4)."""
+    acc: np.ndarray
+    """Complex amplitude P of the particular horizontal acceleration at the point, (D,)."""
+    acc_row: np.ndarray
+    """Row W, (D, 4): acceleration of a free (homogeneous) state e is ``W e``."""
+    omega: float
+    """Excitation circular frequency [rad/s]."""
+
+
+def check_case(speed: float, wavelength: float, duration: float | None = None,
+               dt: float | None = None) -> None:
+    """Raise InvalidParameterError for a non-physical excitation or time grid."""
+    if not np.isfinite(speed) or speed == 0.0:
+        raise InvalidParameterError(f'speed must be finite and non-zero, got {speed!r}')
+    if not np.isfinite(wavelength) or wavelength <= 0.0:
+        raise InvalidParameterError(f'wavelength must be > 0, got {wavelength!r}')
+    if duration is not None and (not np.isfinite(duration) or duration <= 0.0):
+        raise InvalidParameterError(f'duration must be > 0, got {duration!r}')
+    if dt is not None and (not np.isfinite(dt) or dt <= 0.0 or (duration is not None and dt > duration)):
+        raise InvalidParameterError(f'dt must be > 0 and <= duration, got {dt!r}')
+
+
+def _check_designs(m, J, k, c, l1, l2, load) -> None:
+    for name, value, strict in (('m', m, True), ('J', J, True), ('k', k, True), ('c', c, False),
+                                ('l1', l1, True), ('l2', l2, True), ('load', load, False)):
+        v = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise InvalidParameterError(f'{name} must be finite')
+        if strict and np.any(v <= 0.0):
+            raise InvalidParameterError(f'{name} must be > 0')
+        if not strict and np.any(v < 0.0):
+            raise InvalidParameterError(f'{name} must be >= 0')
+
+
+def sine_system(k, c, l1, l2, *, m, J, load=0.0, speed, amplitude, amplitude_right=0.0,
+                wavelength, point=0.0) -> tuple[SineSystem, tuple[int, ...]]:
+    """Build the flat system of all broadcast designs; returns it with the designs' shape."""
+    _check_designs(m, J, k, c, l1, l2, load)
+    check_case(speed, wavelength)
+    shape, minv, K, C, B = design_arrays(m, J, k, c, l1, l2, load)
+    kk = np.broadcast_to(np.asarray(k, dtype=float), shape).reshape(-1)
+    cc = np.broadcast_to(np.asarray(c, dtype=float), shape).reshape(-1)
+    L = np.broadcast_to(np.asarray(l1, dtype=float) + np.asarray(l2, dtype=float), shape).reshape(-1)
+    minv, K, C, B = (a.reshape((-1,) + a.shape[-2:]) for a in (minv, K, C, B))
+    h = state_matrix_from(minv, K, C)
+    kappa = 2.0 * np.pi / wavelength
+    omega = kappa * speed
+    lead = np.exp(1j * kappa * L)
+    u = np.stack([amplitude * lead, np.full_like(lead, amplitude),
+                  amplitude_right * lead, np.full_like(lead, amplitude_right)], axis=-1)
+    # Generalised force amplitude Q = B (k + i w c) U and the 2 x 2 dynamic stiffness solved in
+    # closed form: X = (K - w^2 M + i w C)^-1 Q, zp = Im([X, i w X] e^{i w t}).
+    q = np.einsum('dij,dj->di', B, u) * (kk + 1j * omega * cc)[:, None]
+    mass = np.stack([1.0 / minv[:, 0, 0], 1.0 / minv[:, 1, 1]], axis=-1)
+    a = K + 1j * omega * C
+    a00 = a[:, 0, 0] - omega ** 2 * mass[:, 0]
+    a11 = a[:, 1, 1] - omega ** 2 * mass[:, 1]
+    a01 = a[:, 0, 1]
+    det = a00 * a11 - a01 * a01
+    x = np.stack([(a11 * q[:, 0] - a01 * q[:, 1]) / det, (a00 * q[:, 1] - a01 * q[:, 0]) / det], axis=-1)
+    z = np.concatenate([x, 1j * omega * x], axis=-1)
+    row = np.broadcast_to(point_row(point), (h.shape[0], 2))
+    acc = -omega ** 2 * np.einsum('dj,dj->d', row, x)
+    acc_row = np.einsum('dj,dji->di', row, h[:, 2:, :])
+    return SineSystem(h=h, zp=z, acc=acc, acc_row=acc_row, omega=omega), shape
+
+
+def _initial_offset(system: SineSystem, start: str) -> np.ndarray:
+    """e0 = z(0) - zp(0): rest start (z(0) = 0) or periodic steady state (e0 = 0)."""
+    if start == 'rest':
+        return -np.imag(system.zp)
+    if start == 'steady':
+        return np.zeros(system.zp.shape)
+    raise InvalidParameterError(f"start must be 'rest' or 'steady', got {start!r}")
+
+
+def _acceleration_blocks(system: SineSystem, e0: np.ndarray, n_samples: int, dt: float):
+    """Yield (first sample index, acceleration (D, b)) block by block, exactly as the PIM recurrence.
+
+    z[n] = zp(t[n]) + T^n e0; the free part is advanced a block at a time with the powers of the
+    precise transition matrix T, the particular part is evaluated exactly at each sample.
+    """
+    t_matrix = transition_matrix(system.h, dt)
+    block = min(BLOCK, n_samples)
+    d = system.h.shape[0]
+    # Columns 0-3: W T^j (free response); 4-5: the particular part split so that, with the block's
+    # first phase phi, acc_j = ... + sin(phi) g4_j + cos(phi) g5_j. One batched matmul per block.
+    gen = np.empty((d, block, 6))
+    row = system.acc_row.copy()
+    for j in range(block):
+        gen[:, j, :4] = row
+        row = np.einsum('di,dij->dj', row, t_matrix)
+    cj = np.cos(system.omega * dt * np.arange(block))[None, :]
+    sj = np.sin(system.omega * dt * np.arange(block))[None, :]
+    p_re = system.acc.real[:, None]
+    p_im = system.acc.imag[:, None]
+    gen[:, :, 4] = p_re * cj - p_im * sj
+    gen[:, :, 5] = p_re * sj + p_im * cj
+    t_block = np.linalg.matrix_power(t_matrix, block)
+    state = np.empty((d, 6, 1))
+    state[:, :4, 0] = e0
+    for first in range(0, n_samples, block):
+        b = min(block, n_samples - first)
+        phase = system.omega * first * dt
+        state[:, 4, 0] = np.sin(phase)
+        state[:, 5, 0] = np.cos(phase)
+        yield first, np.matmul(gen[:, :b], state)[..., 0]
+        state[:, :4, 0] = np.einsum('dij,dj->di', t_block, state[:, :4, 0])
+
+
+def peak_to_peak_sine(k, c, l1, l2, *, m=1535.0, J=8090.0, load=0.0, speed=7.0, amplitude=1.0e-3,
+                      amplitude_right=0.0, wavelength=5.0, duration=10.0, dt=1.0e-3, start='rest',
+                      point=0.0) -> np.ndarray:
+    """Max minus min of the horizontal acceleration [m/s^2] at ``point`` m above the mass centre,
+    sampled every ``dt`` on [0, duration], for every broadcast design (vectorised precise integration).
+    """
+    check_case(speed, wavelength, duration, dt)
+    n_samples = int(round(duration / dt)) + 1
+    system, shape = sine_system(k, c, l1, l2, m=m, J=J, load=load, speed=speed, amplitude=amplitude,
+                                amplitude_right=amplitude_right, wavelength=wavelength, point=point)
+    e0 = _initial_offset(system, start)
+    out = np.empty(system.h.shape[0])
+    for lo in range(0, out.size, CHUNK):
+        part = slice(lo, lo + CHUNK)
+        sub = SineSystem(system.h[part], system.zp[part], system.acc[part], system.acc_row[part],
+                         system.omega)
+        hi_v = np.full(sub.h.shape[0], -np.inf)
+        lo_v = np.full(sub.h.shape[0], np.inf)
+        for _, acc in _acceleration_blocks(sub, e0[part], n_samples, dt):
+            np.maximum(hi_v, acc.max(axis=1), out=hi_v)
+            np.minimum(lo_v, acc.min(axis=1), out=lo_v)
+        out[part] = hi_v - lo_v
+    return out.reshape(shape)
+
+
+def steady_peak_to_peak(k, c, l1, l2, *, m=1535.0, J=8090.0, load=0.0, speed=7.0, amplitude=1.0e-3,
+                        amplitude_right=0.0, wavelength=5.0, point=0.0) -> np.ndarray:
+    """Closed-form steady-state peak-to-peak acceleration ``2 |P|`` [m/s^2] (frequency response).
+
+    Elementwise complex arithmetic on the 2 x 2 dynamic stiffness, so millions of designs per second.
+    """
+    _check_designs(m, J, k, c, l1, l2, load)
+    check_case(speed, wavelength)
+    k, c, l1, l2 = (np.asarray(v, dtype=float) for v in (k, c, l1, l2))
+    kappa = 2.0 * np.pi / wavelength
+    omega = kappa * speed
+    w2 = omega * omega
+    lead = np.exp(1j * kappa * (l1 + l2))
+    shoe = k + 1j * omega * c
+    a00 = 4.0 * shoe - w2 * (np.asarray(m, dtype=float) + load)
+    a01 = 2.0 * (l2 - l1) * shoe
+    a11 = 2.0 * (l1 * l1 + l2 * l2) * shoe - w2 * np.asarray(J, dtype=float)
+    amp = amplitude + amplitude_right
+    q0 = shoe * amp * (lead + 1.0)
+    q1 = shoe * amp * (l2 - l1 * lead)
+    det = a00 * a11 - a01 * a01
+    x0 = (a11 * q0 - a01 * q1) / det
+    x1 = (a00 * q1 - a01 * q0) / det
+    return 2.0 * w2 * np.abs(x0 - point * x1)
+
+
+@dataclass
+class SineResponse:
+    """Time history of one design under the paper's excitation."""
+
+    t: np.ndarray
+    """Sample times [s], (N,)."""
+    state: np.ndarray
+    """[y, theta, y', theta'] at each sample [m, rad, m/s, rad/s], (N, 4)."""
+    acceleration: np.ndarray
+    """[y'', theta''] at each sample [m/s^2, rad/s^2], (N, 2)."""
+    point_acceleration: np.ndarray
+    """Horizontal acceleration at the chosen point [m/s^2], (N,)."""
+    excitation: np.ndarray
+    """Shoe displacements u1..u4 [m], (N, 4)."""
+    omega: float
+    """Excitation circular frequency [rad/s]."""
+
+
+def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_right=0.0,
+                  wavelength=5.0, duration=10.0, dt=1.0e-3, start='rest', point=0.0) -> SineResponse:
+    """Integrate one design step by step: ``z[n+1] = zp(t[n+1]) + T (z[n] - zp(t[n]))``."""
+    car.validate()
+    check_case(speed, wavelength, duration, dt)
+    system, _ = sine_system(car.k, car.c, car.l1, car.l2, m=car.m, J=car.J, load=car.load,
+                            speed=speed, amplitude=amplitude, amplitude_right=amplitude_right,
+                            wavelength=wavelength, point=point)
+    n = int(round(duration / dt)) + 1
+    t = np.arange(n) * dt
+    zc = system.zp[0]
+    zp = np.imag(zc[None, :] * np.exp(1j * system.omega * t)[:, None])
+    t_matrix = transition_matrix(system.h[0], dt)
+    state = np.empty((n, 4))
+    state[0] = zp[0] + _initial_offset(system, start)[0]
+    for i in range(n - 1):
+        state[i + 1] = zp[i + 1] + t_matrix @ (state[i] - zp[i])
+    # Accelerations from the equation of motion: z' = H z + r, r the sinusoidal load.
+    rp = np.imag((1j * system.omega * zc - system.h[0] @ zc)[None, :] * np.exp(1j * system.omega * t)[:, None])
+    deriv = state @ system.h[0].T + rp
+    row = point_row(point)
+    kappa = 2.0 * np.pi / wavelength
+    low = speed * t
+    up = low + car.L
+    exc = np.stack([amplitude * np.sin(kappa * up), amplitude * np.sin(kappa * low),
+                    amplitude_right * np.sin(kappa * up), amplitude_right * np.sin(kappa * low)], axis=-1)
+    return SineResponse(t=t, state=state, acceleration=deriv[:, 2:], point_acceleration=deriv[:, 2:] @ row,
+                        excitation=exc, omega=system.omega)

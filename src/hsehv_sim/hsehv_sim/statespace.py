@@ -1,0 +1,68 @@
+"""First-order form of the model: ``z' = H z + r(t)`` with ``z = [y, theta, y', theta']``.
+
+Every function broadcasts over design arrays (leading axes), so one call serves many designs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .car import CarParameters, geometry_matrix, shoe_input_matrix
+
+
+def _inv2(a: np.ndarray) -> np.ndarray:
+    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
+    inv = np.empty_like(a)
+    inv[..., 0, 0] = a[..., 1, 1] / det
+    inv[..., 1, 1] = a[..., 0, 0] / det
+    inv[..., 0, 1] = -a[..., 0, 1] / det
+    inv[..., 1, 0] = -a[..., 1, 0] / det
+    return inv
+
+
+def design_arrays(m, J, k, c, l1, l2, load=0.0):
+    """Broadcast design parameters to one shape; returns (shape, M^-1 (..,2,2), K, C, B)."""
+    m, J, k, c, l1, l2, load = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                       for v in (m, J, k, c, l1, l2, load)))
+    g = geometry_matrix(l1, l2)
+    minv = np.zeros(m.shape + (2, 2))
+    minv[..., 0, 0] = 1.0 / (m + load)
+    minv[..., 1, 1] = 1.0 / J
+    return m.shape, minv, k[..., None, None] * g, c[..., None, None] * g, shoe_input_matrix(l1, l2)
+
+
+def state_matrix_from(minv: np.ndarray, K: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """H = [[0, I], [-M^-1 K, -M^-1 C]] (``(..., 4, 4)``)."""
+    h = np.zeros(minv.shape[:-2] + (4, 4))
+    h[..., 0, 2] = 1.0
+    h[..., 1, 3] = 1.0
+    h[..., 2:, :2] = -minv @ K
+    h[..., 2:, 2:] = -minv @ C
+    return h
+
+
+def state_matrix(car: CarParameters) -> np.ndarray:
+    """H of one design."""
+    _, minv, K, C, _ = design_arrays(car.m, car.J, car.k, car.c, car.l1, car.l2, car.load)
+    return state_matrix_from(minv, K, C)
+
+
+def load_matrices(minv: np.ndarray, B: np.ndarray, k, c) -> tuple[np.ndarray, np.ndarray]:
+    """(Rd, Rv), each ``(..., 4, 4)``: ``r = Rd u + Rv u'`` for shoe displacements/velocities u, u'."""
+    k = np.asarray(k, dtype=float)[..., None, None]
+    c = np.asarray(c, dtype=float)[..., None, None]
+    mb = minv @ B
+    rd = np.zeros(mb.shape[:-2] + (4, 4))
+    rv = np.zeros_like(rd)
+    rd[..., 2:, :] = k * mb
+    rv[..., 2:, :] = c * mb
+    return rd, rv
+
+
+def point_row(point) -> np.ndarray:
+    """Row vector picking the horizontal quantity at ``point`` m above the mass centre from [y, theta]."""
+    point = np.asarray(point, dtype=float)
+    row = np.empty(point.shape + (2,))
+    row[..., 0] = 1.0
+    row[..., 1] = -point
+    return row
