@@ -1,4 +1,7 @@
-"""The paper's case: sinusoidal rail excitation (eq 13) at constant speed, many designs at once.
+"""The paper's case, sinusoidal rail excitation (eq 13) at constant speed, by precise integration.
+
+Many designs at once (:func:`peak_to_peak_sine`) or one design with its whole time history
+(:func:`sine_response`).
 
 With the lower shoes at height ``v t`` and the upper shoes ``L`` above them, every shoe reads
 ``A sin(kappa h)`` with ``kappa = 2 pi / wavelength``, so the load is exactly sinusoidal at
@@ -51,7 +54,7 @@ def check_case(speed: float, wavelength: float, duration: float | None = None,
         raise InvalidParameterError(f'dt must be > 0 and <= duration, got {dt!r}')
 
 
-def _check_designs(m, J, k, c, l1, l2, load) -> None:
+def check_designs(m, J, k, c, l1, l2, load) -> None:
     for name, value, strict in (('m', m, True), ('J', J, True), ('k', k, True), ('c', c, False),
                                 ('l1', l1, True), ('l2', l2, True), ('load', load, False)):
         v = np.asarray(value, dtype=float)
@@ -66,7 +69,7 @@ def _check_designs(m, J, k, c, l1, l2, load) -> None:
 def sine_system(k, c, l1, l2, *, m, J, load=0.0, speed, amplitude, amplitude_right=0.0,
                 wavelength, point=0.0) -> tuple[SineSystem, tuple[int, ...]]:
     """Build the flat system of all broadcast designs; returns it with the designs' shape."""
-    _check_designs(m, J, k, c, l1, l2, load)
+    check_designs(m, J, k, c, l1, l2, load)
     check_case(speed, wavelength)
     shape, minv, K, C, B = design_arrays(m, J, k, c, l1, l2, load)
     kk = np.broadcast_to(np.asarray(k, dtype=float), shape).reshape(-1)
@@ -162,32 +165,6 @@ def peak_to_peak_sine(k, c, l1, l2, *, m=1535.0, J=8090.0, load=0.0, speed=7.0, 
             np.minimum(lo_v, acc.min(axis=1), out=lo_v)
         out[part] = hi_v - lo_v
     return out.reshape(shape)
-
-
-def steady_peak_to_peak(k, c, l1, l2, *, m=1535.0, J=8090.0, load=0.0, speed=7.0, amplitude=1.0e-3,
-                        amplitude_right=0.0, wavelength=5.0, point=0.0) -> np.ndarray:
-    """Closed-form steady-state peak-to-peak acceleration ``2 |P|`` [m/s^2] (frequency response).
-
-    Elementwise complex arithmetic on the 2 x 2 dynamic stiffness, so millions of designs per second.
-    """
-    _check_designs(m, J, k, c, l1, l2, load)
-    check_case(speed, wavelength)
-    k, c, l1, l2 = (np.asarray(v, dtype=float) for v in (k, c, l1, l2))
-    kappa = 2.0 * np.pi / wavelength
-    omega = kappa * speed
-    w2 = omega * omega
-    lead = np.exp(1j * kappa * (l1 + l2))
-    shoe = k + 1j * omega * c
-    a00 = 4.0 * shoe - w2 * (np.asarray(m, dtype=float) + load)
-    a01 = 2.0 * (l2 - l1) * shoe
-    a11 = 2.0 * (l1 * l1 + l2 * l2) * shoe - w2 * np.asarray(J, dtype=float)
-    amp = amplitude + amplitude_right
-    q0 = shoe * amp * (lead + 1.0)
-    q1 = shoe * amp * (l2 - l1 * lead)
-    det = a00 * a11 - a01 * a01
-    x0 = (a11 * q0 - a01 * q1) / det
-    x1 = (a00 * q1 - a01 * q0) / det
-    return 2.0 * w2 * np.abs(x0 - point * x1)
 
 
 @dataclass
