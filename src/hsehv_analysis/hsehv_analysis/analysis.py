@@ -1,0 +1,320 @@
+"""Analyse recordings: runs, boundaries, vibration, motion and sound metrics, warnings."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from . import MG
+from .boundaries import Boundaries, BoundaryOptions, place_boundaries
+from .errors import ConfigError, NoRunError, RecordingError
+from .kinematics import RunSegmenter, Segment, SegmenterOptions, distance, velocity
+from .limits import Verdict, evaluate, get_preset
+from .motion import MotionMetrics, lsq_slope, motion_metrics
+from .recording import Recording
+from .sound import SoundLevels, sound_levels
+from .vibration import PeakToPeak, peak_to_peak
+from .weighting import AXIS_WEIGHTING, MOTION_FILTER, Biquads, apply_exact, motion_lowpass
+
+FloatArray = npt.NDArray[np.float64]
+
+MIN_RATE_HZ = 256.0
+MIN_N = 20
+CLIP_RUN = 4
+
+
+@dataclass
+class AnalysisOptions:
+    """How to analyse a recording."""
+
+    boundaries: BoundaryOptions = field(default_factory=BoundaryOptions)
+    segmenter: SegmenterOptions = field(default_factory=SegmenterOptions)
+    gravity: str | float = 'auto'
+    """'auto': subtract the rest level measured before each run (gravity and offsets);
+    'none': use the data as it is; a number: subtract it from z [m/s^2]."""
+    limits: str | None = None
+    """Limit preset name or YAML path; None: no verdicts."""
+    hysteresis: float = 0.0
+    """Zero-crossing hysteresis [m/s^2] (assumed option; 0 = off)."""
+    weighting_method: str = 'exact'
+    """'exact' (frequency domain) or 'digital' (causal biquads, as live)."""
+    keep_traces: bool = False
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if self.weighting_method not in ('exact', 'digital'):
+            msg = f'weighting method must be exact or digital, got {self.weighting_method!r}'
+            raise ConfigError(msg)
+        if isinstance(self.gravity, str) and self.gravity not in ('auto', 'none'):
+            try:
+                self.gravity = float(self.gravity)
+            except ValueError:
+                msg = f'gravity must be auto, none or a number, got {self.gravity!r}'
+                raise ConfigError(msg) from None
+        if self.limits:
+            get_preset(self.limits)
+
+
+@dataclass
+class AxisResult:
+    """Vibration result of one axis."""
+
+    axis: str
+    weighting: str
+    pp: PeakToPeak
+
+
+@dataclass
+class Traces:
+    """Time series of a run for plots (times from the source's first sample)."""
+
+    t: FloatArray
+    weighted: dict[str, FloatArray]
+    accel: FloatArray
+    vel: FloatArray
+    jerk: FloatArray
+    sound: FloatArray | None
+
+
+@dataclass
+class RunResult:
+    """Result of one run."""
+
+    index: int
+    source: str
+    sample_rate: float
+    boundaries: Boundaries
+    vibration: dict[str, AxisResult]
+    motion: MotionMetrics
+    sound: SoundLevels | None
+    warnings: list[str]
+    limit_preset: str
+    verdicts: list[Verdict]
+    end_stamp: float
+    """Time of boundary 3 in the source clock [s]."""
+    motion_filter: str = MOTION_FILTER
+    weighting_method: str = 'exact'
+    traces: Traces | None = None
+
+    def flat_metrics(self) -> dict[str, float]:
+        """Return the metrics limits refer to, SI units."""
+        out: dict[str, float] = {}
+        for axis, res in self.vibration.items():
+            out[f'{axis}.max_peak_to_peak'] = res.pp.max_pkpk
+            out[f'{axis}.a95_peak_to_peak'] = res.pp.a95
+        m = self.motion
+        out.update(a_max=m.a_max, d_max=m.d_max, jerk_max=m.jerk_max, v_max=m.v_max)
+        if self.sound is not None:
+            out.update(lpa_max=self.sound.lpa_max, lpa_eq=self.sound.lpa_eq)
+        return out
+
+
+def _fix_nonfinite(data: FloatArray, name: str, warnings: list[str]) -> FloatArray:
+    bad = ~np.isfinite(data)
+    count = int(bad.sum())
+    if not count:
+        return data
+    if count == data.size:
+        msg = f'axis {name} holds no finite sample'
+        raise RecordingError(msg)
+    warnings.append(f'{count} non-finite samples on {name} replaced by interpolation')
+    idx = np.arange(data.size)
+    out = data.copy()
+    out[bad] = np.interp(idx[bad], idx[~bad], data[~bad])
+    return out
+
+
+def _clipping(data: FloatArray, name: str, warnings: list[str]) -> None:
+    for level in (data.max(), data.min()):
+        if level == 0:
+            continue
+        at = np.concatenate([[False], data == level, [False]])
+        edges = np.flatnonzero(at[1:] != at[:-1])
+        longest = int(np.max(edges[1::2] - edges[::2])) if edges.size else 0
+        if longest >= CLIP_RUN:
+            warnings.append(f'possible clipping on {name}: {longest} consecutive samples at {level:.4g} m/s^2')
+            return
+
+
+def prepare(rec: Recording, warnings: list[str]) -> Recording:
+    """Return the recording sorted, finite and uniformly sampled; note what was changed."""
+    if len(rec) < 8:
+        msg = f'{rec.source or "recording"}: only {len(rec)} samples'
+        raise RecordingError(msg)
+    t = rec.times
+    cols = {'x': rec.x, 'y': rec.y, 'z': rec.z}
+    if rec.sound is not None:
+        cols['sound'] = rec.sound
+    if not np.all(np.isfinite(t)):
+        msg = 'non-finite timestamps'
+        raise RecordingError(msg)
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        order = np.argsort(t, kind='stable')
+        t = t[order]
+        keep = np.concatenate([[True], np.diff(t) > 0])
+        dropped = int((~keep).sum())
+        warnings.append(
+            f'timestamps out of order{f", {dropped} duplicates dropped" if dropped else ""}: sorted',
+        )
+        t = t[keep]
+        cols = {k: v[order][keep] for k, v in cols.items()}
+        dt = np.diff(t)
+    for k in ('x', 'y', 'z'):
+        cols[k] = _fix_nonfinite(cols[k], k, warnings)
+    med = float(np.median(dt))
+    fs = 1.0 / med
+    if rec.sample_rate > 0 and abs(rec.sample_rate - fs) < 0.01 * fs:
+        fs = rec.sample_rate
+    if np.max(np.abs(dt - med)) > 0.05 * med:
+        n = int(math.floor((t[-1] - t[0]) * fs + 1e-6)) + 1
+        grid = t[0] + np.arange(n) / fs
+        gaps = int(np.sum(dt > 1.5 * med))
+        warnings.append(
+            f'irregular timestamps (max step {dt.max() * 1e3:.2f} ms vs {med * 1e3:.2f} ms, {gaps} gaps): '
+            f'resampled to {fs:.6g} Hz',
+        )
+        cols = {k: np.interp(grid, t, v) for k, v in cols.items()}
+        t = grid
+    if fs < MIN_RATE_HZ - 1e-6:
+        warnings.append(f'sample rate {fs:.4g} Hz below {MIN_RATE_HZ:.0f} Hz: weighting not ISO 8041 compliant')
+    for k in ('x', 'y', 'z'):
+        _clipping(cols[k], k, warnings)
+    return Recording(
+        times=t, x=cols['x'], y=cols['y'], z=cols['z'], sound=cols.get('sound'),
+        source=rec.source, sample_rate=fs, origin=rec.origin,
+    )
+
+
+def analyse_segment(seg: Segment, options: AnalysisOptions | None = None) -> RunResult:
+    """Analyse one run segment (a run with rest before and after it)."""
+    options = options or AnalysisOptions()
+    warnings = list(seg.recording.warnings) + list(seg.notes)
+    rec = prepare(seg.recording, warnings)
+    fs = rec.sample_rate
+    bx, by, bz = seg.baseline
+    x, y, z = rec.x, rec.y, rec.z
+    if options.gravity == 'auto':
+        x, y, z = x - bx, y - by, z - bz
+    elif isinstance(options.gravity, float):
+        z = z - options.gravity
+    assert rec.origin is not None
+    t_rel = rec.times - rec.origin
+    accel = motion_lowpass(z, fs)
+    vel = velocity(accel, fs, at_rest_end=seg.complete)
+    dist = distance(vel, fs)
+    bnd = place_boundaries(t_rel, accel, vel, dist, fs, options.boundaries)
+    warnings += bnd.warnings
+    i0, i1, i2, i3 = bnd.indices
+    vib: dict[str, AxisResult] = {}
+    weighted: dict[str, FloatArray] = {}
+    for axis, data in (('x', x), ('y', y), ('z', z)):
+        name = AXIS_WEIGHTING[axis]
+        if options.weighting_method == 'exact':
+            w = apply_exact(data, fs, name)
+        else:
+            w = Biquads.weighting(name, fs)(data - data[: max(1, round(fs))].mean())
+        weighted[axis] = w
+        pp = peak_to_peak(w[i1:i2 + 1], fs, hysteresis=options.hysteresis)
+        if math.isfinite(pp.max_time):
+            pp.max_time += float(t_rel[i1] - t_rel[i0])
+        if pp.n < MIN_N:
+            warnings.append(f'{axis}: only N = {pp.n} peak-to-peak values (< {MIN_N})')
+        vib[axis] = AxisResult(axis, name, pp)
+    if options.weighting_method == 'digital' and fs < 512:
+        warnings.append('live digital weighting below 512 Hz: not ISO 8041 compliant above about 40 Hz')
+    jerk = lsq_slope(accel, fs)
+    motion = motion_metrics(accel, vel, dist, fs, bnd.indices, jerk)
+    if not seg.complete:
+        warnings.append('run does not end at rest: velocity drift not removed')
+    sound = None
+    if rec.sound is not None and np.isfinite(rec.sound).any():
+        sound = sound_levels(rec.sound[i1:i2 + 1])
+    result = RunResult(
+        index=seg.index,
+        source=rec.source,
+        sample_rate=fs,
+        boundaries=bnd,
+        vibration=vib,
+        motion=motion,
+        sound=sound,
+        warnings=warnings,
+        limit_preset='',
+        verdicts=[],
+        end_stamp=float(rec.times[i3]),
+        weighting_method=options.weighting_method,
+    )
+    if options.limits:
+        preset = get_preset(options.limits)
+        result.limit_preset = preset.name
+        result.verdicts = evaluate(preset, result.flat_metrics())
+        if not preset.verified:
+            warnings.append(f'limit preset {preset.name} is unverified')
+        skipped = {lim.metric for lim in preset.limits} - {v.metric for v in result.verdicts}
+        if skipped:
+            warnings.append(f'limits not evaluated (metric not available): {", ".join(sorted(skipped))}')
+    if options.keep_traces:
+        result.traces = Traces(t_rel, weighted, accel, vel, jerk, rec.sound)
+    return result
+
+
+def iter_runs(
+    chunks: Iterable[Recording],
+    options: AnalysisOptions | None = None,
+    *,
+    sample_rate: float = 0.0,
+) -> Iterator[RunResult]:
+    """Analyse a stream of recording chunks run by run (memory: the current run)."""
+    options = options or AnalysisOptions()
+    seg: RunSegmenter | None = None
+    notes: list[str] = []
+    for chunk in chunks:
+        if len(chunk) == 0:
+            continue
+        notes.extend(w for w in chunk.warnings if w not in notes)
+        if seg is None:
+            fs = sample_rate or chunk.sample_rate
+            if fs <= 0:
+                msg = f'{chunk.source}: cannot determine the sample rate'
+                raise RecordingError(msg)
+            seg = RunSegmenter(fs, options.segmenter, source=chunk.source)
+            if chunk.origin is not None:
+                seg.origin = chunk.origin
+        for s in seg.push(chunk.times, chunk.x, chunk.y, chunk.z, chunk.sound):
+            s.recording.warnings.extend(notes)
+            yield analyse_segment(s, options)
+    if seg is not None:
+        for s in seg.finish():
+            s.recording.warnings.extend(notes)
+            yield analyse_segment(s, options)
+
+
+def analyse(rec: Recording, options: AnalysisOptions | None = None) -> list[RunResult]:
+    """Analyse a whole recording; raise NoRunError if it holds no run."""
+    if len(rec) == 0:
+        msg = f'{rec.source or "recording"} holds no samples'
+        raise RecordingError(msg)
+    options = options or AnalysisOptions()
+    runs = list(iter_runs([rec], options, sample_rate=_nominal_rate(rec)))
+    if not runs:
+        msg = f'{rec.source or "recording"}: no run found (no vertical motion above {options.segmenter.threshold} m/s^2)'
+        raise NoRunError(msg)
+    return runs
+
+
+def _nominal_rate(rec: Recording) -> float:
+    if rec.sample_rate > 0:
+        return rec.sample_rate
+    if len(rec) < 2:
+        msg = 'too few samples'
+        raise RecordingError(msg)
+    return 1.0 / float(np.median(np.diff(rec.times)))
+
+
+def to_mg(value: float) -> float:
+    """Convert m/s^2 to mg."""
+    return value / MG

@@ -1,0 +1,76 @@
+"""Zero-crossing peak-to-peak statistics of a weighted vibration signal (ISO 18738-1)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass
+class PeakToPeak:
+    """Peak-to-peak statistics of one axis [m/s^2]."""
+
+    max_pkpk: float
+    a95: float
+    n: int
+    max_time: float
+    """Time of the later of the two peaks of the maximum, relative to the signal's first sample [s]."""
+
+
+def nearest_rank(values: npt.ArrayLike, percent: float = 95.0) -> float:
+    """Return the nearest-rank percentile: sorted(values)[ceil(p/100 N) - 1]; NaN when empty."""
+    arr = np.sort(np.asarray(values, dtype=np.float64))
+    if arr.size == 0:
+        return math.nan
+    rank = max(1, math.ceil(percent / 100.0 * arr.size))
+    return float(arr[rank - 1])
+
+
+def half_cycle_peaks(data: FloatArray, hysteresis: float = 0.0) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """Split at sign changes; return each half-cycle's max |a| and its sample index.
+
+    Zero counts as positive. With ``hysteresis`` > 0 (an option; ISO 18738-1 is not known to
+    specify one) half-cycles whose peak stays below it are merged into their neighbours.
+    """
+    if data.size == 0:
+        return np.zeros(0), np.zeros(0, dtype=np.int64)
+    sign = data >= 0
+    starts = np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
+    mag = np.abs(data)
+    peaks = np.maximum.reduceat(mag, starts)
+    ends = np.concatenate([starts[1:], [data.size]])
+    where = np.array([s + int(np.argmax(mag[s:e])) for s, e in zip(starts, ends)], dtype=np.int64)
+    if hysteresis > 0 and peaks.size:
+        keep = peaks >= hysteresis
+        peaks, where, signs = peaks[keep], where[keep], sign[where[keep]]
+        if peaks.size:
+            # Merge neighbours of equal sign left after dropping small half-cycles.
+            group = np.concatenate([[0], np.cumsum(signs[1:] != signs[:-1])])
+            merged = np.zeros(group[-1] + 1)
+            np.maximum.at(merged, group, peaks)
+            idx = np.zeros(group[-1] + 1, dtype=np.int64)
+            for g, p, w in zip(group, peaks, where):
+                if p >= merged[g]:
+                    idx[g] = w
+            peaks, where = merged, idx
+    return peaks, where
+
+
+def peak_to_peak(data: npt.ArrayLike, fs: float, *, hysteresis: float = 0.0) -> PeakToPeak:
+    """Return max peak-to-peak, A95 (nearest rank) and N of a weighted signal window.
+
+    The first and last half-cycles (cut by the window) are dropped; pp_k = peak_k + peak_k+1.
+    """
+    arr = np.asarray(data, dtype=np.float64)
+    peaks, where = half_cycle_peaks(arr, hysteresis)
+    peaks, where = peaks[1:-1], where[1:-1]
+    if peaks.size < 2:
+        return PeakToPeak(math.nan, math.nan, 0, math.nan)
+    pp = peaks[:-1] + peaks[1:]
+    k = int(np.argmax(pp))
+    return PeakToPeak(float(pp[k]), nearest_rank(pp), int(pp.size), float(where[k + 1]) / fs)
