@@ -12,8 +12,9 @@ Modes (ISO 18738-1's own placement rule was not available; every result reports 
     four times given by the user, from the source's first sample.
 
 In every mode but ``manual``, 0 and 3 come from the acceleration: on the smoothed acceleration
-(0.1 s centred moving average of the 10 Hz low-passed z), the line through the points at 20 %
-and 50 % of the phase peak is extended to zero, at the rising edge of the acceleration phase
+the peak of each phase is found on a 0.25 s centred moving average of the 10 Hz low-passed z;
+a least-squares line through the edge samples between 80 % and 20 % of that peak is extended to
+zero, at the rising edge of the acceleration phase
 (boundary 0) and the falling edge of the deceleration phase (boundary 3); in ``jerk`` mode the
 same rule on the other edges gives 1 and 2. For constant-jerk profiles this is exact.
 """
@@ -75,34 +76,35 @@ class Boundaries:
     warnings: list[str] = field(default_factory=list)
 
 
-def _edge(a: FloatArray, peak: int, step: int, fs: float) -> float:
-    """Return the fractional index where the edge from peak in direction step reaches zero."""
+def _edge(a: FloatArray, peak: int, step: int) -> float:
+    """Return the fractional index where the edge from peak in direction step reaches zero.
+
+    A least-squares line through the edge samples between 80 % and 20 % of the peak value is
+    extended to zero; vibration on the edge averages out.
+    """
     top = a[peak]
     if top <= 0:
         return float(peak)
     i = peak
     lim = 0 if step < 0 else a.size - 1
-    i50 = i20 = None
+    i80 = None
     while i != lim:
         i += step
-        if i50 is None and a[i] < 0.5 * top:
-            i50 = i
+        if i80 is None and a[i] < 0.8 * top:
+            i80 = i
         if a[i] < 0.2 * top:
-            i20 = i
             break
-    if i50 is None or i20 is None:
+    if i80 is None:
         return float(i)
-
-    def cross(j: int, level: float) -> float:
-        # Linear interpolation between j - step and j, where a crosses level.
-        prev = j - step
-        da = a[prev] - a[j]
-        frac = (a[prev] - level) / da if da else 0.0
-        return prev + step * frac
-
-    t50 = cross(i50, 0.5 * top)
-    t20 = cross(i20, 0.2 * top)
-    return t20 + (t20 - t50) * (0.2 / 0.3)
+    lo, hi = sorted((i80, i))
+    idx = np.arange(lo, hi + 1, dtype=np.float64)
+    vals = a[lo:hi + 1]
+    if idx.size < 3:
+        return float(i)
+    slope, icpt = np.polyfit(idx, vals, 1)
+    if slope == 0 or np.sign(slope) != -np.sign(step):
+        return float(i)
+    return float(-icpt / slope)
 
 
 def place_boundaries(
@@ -135,14 +137,20 @@ def place_boundaries(
         speed = np.abs(vel)
         vmax_i = int(np.argmax(speed))
         direction = 1.0 if vel[vmax_i] >= 0 else -1.0
-        a = uniform_filter1d(direction * accel, max(1, round(0.1 * fs)), mode='nearest')
-        acc_peak = int(np.argmax(a[:vmax_i + 1]))
-        dec_peak = vmax_i + int(np.argmax(-a[vmax_i:]))
-        e0 = _edge(a, acc_peak, -1, fs)
-        e3 = _edge(-a, dec_peak, +1, fs)
+        # Peaks are found on a 0.25 s average; edges are fitted on the 10 Hz signal itself.
+        smooth = uniform_filter1d(direction * accel, max(1, round(0.25 * fs)), mode='nearest')
+        a = direction * accel
+        acc_peak = int(np.argmax(smooth[:vmax_i + 1]))
+        dec_peak = vmax_i + int(np.argmax(-smooth[vmax_i:]))
+        sa = a.copy()
+        sa[acc_peak] = smooth[acc_peak]
+        sd = -a
+        sd[dec_peak] = -smooth[dec_peak]
+        e0 = _edge(sa, acc_peak, -1)
+        e3 = _edge(sd, dec_peak, +1)
         if options.mode == 'jerk':
-            e1 = _edge(a, acc_peak, +1, fs)
-            e2 = _edge(-a, dec_peak, -1, fs)
+            e1 = _edge(sa, acc_peak, +1)
+            e2 = _edge(sd, dec_peak, -1)
         elif options.mode == 'velocity_plateau':
             plateau = np.nonzero(speed >= options.fraction * speed[vmax_i])[0]
             e1, e2 = float(plateau[0]), float(plateau[-1])
