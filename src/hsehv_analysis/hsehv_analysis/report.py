@@ -1,0 +1,160 @@
+"""Reports: JSON-ready dicts, a text table, and one instrument-style figure per run (PNG + PDF)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from . import MG
+from .analysis import RunResult
+
+
+def _num(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def run_to_dict(run: RunResult) -> dict[str, Any]:
+    """Return a JSON-ready dict of one run (SI units, plus mg for vibration)."""
+    vib = {}
+    for axis, res in run.vibration.items():
+        pp = res.pp
+        vib[axis] = {
+            'weighting': res.weighting,
+            'max_pkpk_m_s2': _num(pp.max_pkpk),
+            'a95_m_s2': _num(pp.a95),
+            'max_pkpk_mg': _num(pp.max_pkpk / MG),
+            'a95_mg': _num(pp.a95 / MG),
+            'n': pp.n,
+            'max_pkpk_time_s': _num(pp.max_time),
+        }
+    m = run.motion
+    b = run.boundaries
+    return {
+        'index': run.index,
+        'source': run.source,
+        'sample_rate_hz': run.sample_rate,
+        'weighting_method': run.weighting_method,
+        'motion_filter': run.motion_filter,
+        'boundaries': {'mode': b.mode, 'times_s': [float(t) for t in b.times],
+                       't0_s': b.times[0], 't1_s': b.times[1], 't2_s': b.times[2], 't3_s': b.times[3]},
+        'vibration': vib,
+        'motion': {
+            'direction': 'up' if m.direction > 0 else 'down',
+            'v_max_m_s': _num(m.v_max),
+            'v95_m_s': _num(m.v95),
+            'a_max_m_s2': _num(m.a_max),
+            'a95_m_s2': _num(m.a95),
+            'd_max_m_s2': _num(m.d_max),
+            'd95_m_s2': _num(m.d95),
+            'jerk_max_m_s3': _num(m.jerk_max),
+            'distance_m': _num(m.distance),
+            'duration_s': _num(m.duration),
+        },
+        'sound': {
+            'lpa_max_dba': _num(run.sound.lpa_max) if run.sound else None,
+            'lpa_eq_dba': _num(run.sound.lpa_eq) if run.sound else None,
+        },
+        'limits': {
+            'preset': run.limit_preset or None,
+            'verdicts': [{'metric': v.metric, 'value': _num(v.value), 'limit': v.limit, 'pass': v.passed}
+                         for v in run.verdicts],
+        },
+        'warnings': list(run.warnings),
+    }
+
+
+def _fmt(value: float | None, spec: str = '.2f') -> str:
+    return '-' if value is None or not math.isfinite(value) else format(value, spec)
+
+
+def metric_rows(run: RunResult) -> list[tuple[str, str]]:
+    """Return (label, value) rows of the metrics table."""
+    rows = []
+    for axis, res in run.vibration.items():
+        pp = res.pp
+        rows.append((f'{axis.upper()} ({res.weighting}) max pk-pk / A95 [mg]',
+                     f'{_fmt(pp.max_pkpk / MG)} / {_fmt(pp.a95 / MG)}  (N={pp.n})'))
+    m = run.motion
+    rows += [
+        ('V max / V95 [m/s]', f'{_fmt(m.v_max, ".3f")} / {_fmt(m.v95, ".3f")}'),
+        ('A max / A95 [m/s^2]', f'{_fmt(m.a_max, ".3f")} / {_fmt(m.a95, ".3f")}'),
+        ('D max / D95 [m/s^2]', f'{_fmt(m.d_max, ".3f")} / {_fmt(m.d95, ".3f")}'),
+        ('Jerk max [m/s^3]', _fmt(m.jerk_max, '.3f')),
+        ('Distance [m] / duration [s]', f'{_fmt(m.distance)} / {_fmt(m.duration)}'),
+    ]
+    if run.sound:
+        rows.append(('LpA max / LpAeq [dB(A)]', f'{_fmt(run.sound.lpa_max, ".1f")} / {_fmt(run.sound.lpa_eq, ".1f")}'))
+    b = run.boundaries
+    rows.append((f'Boundaries ({b.mode}) [s]', ' '.join(_fmt(t, '.3f') for t in b.times)))
+    for v in run.verdicts:
+        rows.append((f'{run.limit_preset}: {v.metric}', 'pass' if v.passed else 'FAIL'))
+    return rows
+
+
+def text_table(runs: list[RunResult]) -> str:
+    """Return a readable table of all runs."""
+    out = []
+    for run in runs:
+        out.append(f'== {run.source}  run {run.index}  ({run.sample_rate:g} Hz)')
+        rows = metric_rows(run)
+        width = max(len(r[0]) for r in rows)
+        out += [f'  {label:<{width}}  {value}' for label, value in rows]
+        out += [f'  warning: {w}' for w in run.warnings]
+    return '\n'.join(out)
+
+
+def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[Path]:
+    """Write the report figure of one run as PNG and PDF; return the paths (needs traces)."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    tr = run.traces
+    if tr is None:
+        msg = 'run has no traces; analyse with keep_traces=True'
+        raise ValueError(msg)
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    fig = plt.figure(figsize=(8.27, 11.69))
+    grid = fig.add_gridspec(7, 1, height_ratios=[1, 1, 1, 1, 1, 1, 1.6], hspace=0.45)
+    b = run.boundaries
+    axes = [fig.add_subplot(grid[i, 0]) for i in range(6)]
+    for ax, axis in zip(axes[:3], ('x', 'y', 'z')):
+        w = tr.weighted[axis] / MG
+        ax.plot(tr.t, w, lw=0.5, color='tab:blue')
+        pp = run.vibration[axis].pp
+        title = f'{axis.upper()} {run.vibration[axis].weighting}-weighted [mg]: max pk-pk {_fmt(pp.max_pkpk / MG)}, A95 {_fmt(pp.a95 / MG)}'
+        if math.isfinite(pp.max_time):
+            tm = b.times[0] + pp.max_time
+            ax.axvline(tm, color='tab:red', lw=0.8)
+            ax.annotate('max pk-pk', (tm, 0), color='tab:red', fontsize=7)
+        ax.set_title(title, fontsize=8)
+    axes[3].plot(tr.t, tr.vel, color='tab:green', lw=0.8)
+    axes[3].set_title(f'velocity [m/s]: max {_fmt(run.motion.v_max, ".3f")}', fontsize=8)
+    axes[4].plot(tr.t, tr.accel, color='tab:purple', lw=0.8)
+    axes[4].set_title(f'acceleration, 10 Hz [m/s^2]: max {_fmt(run.motion.a_max, ".3f")}, dec {_fmt(run.motion.d_max, ".3f")}', fontsize=8)
+    axes[5].plot(tr.t, tr.jerk, color='tab:brown', lw=0.8)
+    axes[5].set_title(f'jerk, 0.5 s LSQ [m/s^3]: max {_fmt(run.motion.jerk_max, ".3f")}', fontsize=8)
+    axes[5].set_xlabel('time from source start [s]', fontsize=8)
+    for ax in axes:
+        for i, t in enumerate(b.times):
+            ax.axvline(t, color='0.4', ls='--', lw=0.6)
+            if ax is axes[0]:
+                ax.annotate(str(i), (t, 1.02), xycoords=('data', 'axes fraction'), fontsize=7)
+        ax.tick_params(labelsize=7)
+        ax.grid(alpha=0.3)
+    tab = fig.add_subplot(grid[6, 0])
+    tab.axis('off')
+    rows = metric_rows(run)
+    table = tab.table(cellText=[[a, v] for a, v in rows], colWidths=[0.55, 0.45], loc='upper center', cellLoc='left')
+    table.auto_set_font_size(False)
+    table.set_fontsize(7)
+    table.scale(1, 1.1)
+    fig.suptitle(f'Ride quality (ISO 18738-1 method, hsehv): {Path(run.source).name} run {run.index}', fontsize=10)
+    paths = [directory / f'{stem}_{run.index:03d}.png', directory / f'{stem}_{run.index:03d}.pdf']
+    for p in paths:
+        fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return paths
