@@ -1,0 +1,190 @@
+"""Workflow configuration: one dataclass, loadable from YAML (plain mapping or ROS params file)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from hsehv_opt.algorithms import GASettings
+from hsehv_opt.errors import InvalidInputError
+from hsehv_opt.objectives import OBJECTIVES, SimulationSettings
+from hsehv_opt.selection import validate_weight
+from hsehv_opt.space import DEFAULT_LOWER, DEFAULT_UPPER, DesignSpace, FixedParameters
+from hsehv_opt.surrogate import SURROGATE_KINDS
+
+
+@dataclass
+class OptimiserConfig:
+    """Every setting of a run (SI units). Field names match config/optimiser.yaml and Optimise.srv."""
+
+    lower: tuple[float, float, float] = DEFAULT_LOWER
+    upper: tuple[float, float, float] = DEFAULT_UPPER
+    mass: float = 1535.0
+    inertia: float = 8090.0
+    rated_load: float = 1600.0
+    lower_shoe_distance: float = 3.7
+    speed: float = 7.0
+    amplitude: float = 1.0e-3
+    amplitude_right: float = 0.0
+    wavelength: float = 5.0
+    min_frequency: float = 2.0
+    objective: str = "paper_pp"
+    coupled_frequencies: bool = False
+    use_d3: bool = False
+    duration: float = 10.0
+    dt: float = 1.0e-3
+    start: str = "rest"
+    point: float = 0.0
+    trip_dt: float = 2.0e-3
+    train_samples: int = 30
+    test_samples: int = 10
+    surrogate: str = "auto"
+    r2_threshold: float = 0.99
+    max_refine: int = 3
+    refine_samples: int = 10
+    rbf_sigma: float = 0.0  #: 0 means leave-one-out choice
+    algorithm: str = "nsga2"
+    population: int = 100
+    generations: int = 500
+    crossover: float = 0.8
+    mutation: float = 0.2
+    seed: int = 1
+    weight: float = 0.6
+    verify_loads: tuple[float, ...] = (0.0, 400.0, 800.0, 1200.0, 1600.0)
+    reference_grid: tuple[int, int, int] = (401, 46, 16)
+    hv_every: int = 1  #: hypervolume recorded every this many generations
+
+    # -- derived objects ------------------------------------------------------------------------
+    def space(self) -> DesignSpace:
+        fixed = FixedParameters(m=self.mass, J=self.inertia, rated_load=self.rated_load,
+                                l2=self.lower_shoe_distance, speed=self.speed,
+                                wavelength=self.wavelength, amplitude=self.amplitude,
+                                amplitude_right=self.amplitude_right)
+        return DesignSpace(tuple(self.lower), tuple(self.upper), fixed)
+
+    def simulation(self) -> SimulationSettings:
+        return SimulationSettings(self.duration, self.dt, self.start, self.point, self.trip_dt)
+
+    def ga(self) -> GASettings:
+        return GASettings(self.algorithm, self.population, self.generations, self.crossover,
+                          self.mutation, self.seed)
+
+    def sigma(self) -> float | str:
+        return "loocv" if self.rbf_sigma == 0 else float(self.rbf_sigma)
+
+    def validate(self) -> "OptimiserConfig":
+        """Raise :class:`InvalidInputError` (or a subclass) with the first problem found."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, (tuple, list)) else [v]
+            for item in vals:
+                if isinstance(item, float) and not math.isfinite(item):
+                    raise InvalidInputError(f"{f.name} must be finite, got {v!r}")
+        self.space()
+        self.simulation().validate()
+        self.ga().validate()
+        if self.objective not in OBJECTIVES:
+            raise InvalidInputError(f"unknown objective {self.objective!r}; choose one of "
+                                    f"{', '.join(OBJECTIVES)}")
+        if self.surrogate not in SURROGATE_KINDS:
+            raise InvalidInputError(f"unknown surrogate {self.surrogate!r}; choose one of "
+                                    f"{', '.join(SURROGATE_KINDS)}")
+        if self.train_samples < 10:
+            raise InvalidInputError(f"train_samples must be >= 10 (10 quadratic terms), got "
+                                    f"{self.train_samples}")
+        if self.test_samples < 0 or self.test_samples == 1:
+            raise InvalidInputError(f"test_samples must be 0 or >= 2, got {self.test_samples}")
+        if not 0.0 < self.r2_threshold <= 1.0:
+            raise InvalidInputError(f"r2_threshold must be in (0, 1], got {self.r2_threshold}")
+        if self.max_refine < 0 or self.refine_samples < 1:
+            raise InvalidInputError("max_refine must be >= 0 and refine_samples >= 1")
+        if self.rbf_sigma < 0:
+            raise InvalidInputError(f"rbf_sigma must be >= 0 (0: automatic), got {self.rbf_sigma}")
+        if not math.isfinite(self.min_frequency) or self.min_frequency < 0:
+            raise InvalidInputError(f"min_frequency must be >= 0, got {self.min_frequency}")
+        validate_weight(self.weight)
+        if any(l < 0 for l in self.verify_loads):
+            raise InvalidInputError("verify_loads must be >= 0")
+        if len(self.reference_grid) != 3 or min(self.reference_grid) < 2:
+            raise InvalidInputError("reference_grid needs three sizes >= 2")
+        if self.hv_every < 1:
+            raise InvalidInputError("hv_every must be >= 1")
+        return self
+
+    def replace(self, **changes: Any) -> "OptimiserConfig":
+        return from_mapping(changes, base=self)
+
+
+_TUPLE_FIELDS = {"lower", "upper", "verify_loads", "reference_grid"}
+
+
+def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:
+    """Config from a mapping (unknown keys rejected), starting from ``base`` or the defaults."""
+    base = base or OptimiserConfig()
+    names = {f.name: f for f in fields(OptimiserConfig)}
+    changes: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in names:
+            raise InvalidInputError(f"unknown configuration key {key!r}")
+        default = getattr(base, key)
+        try:
+            if key in _TUPLE_FIELDS:
+                cast = int if key == "reference_grid" else float
+                value = tuple(cast(v) for v in value)
+            elif isinstance(default, bool):
+                if not isinstance(value, bool):
+                    raise TypeError("expected true or false")
+            elif isinstance(default, int):
+                if isinstance(value, bool) or float(value) != int(value):
+                    raise TypeError("expected an integer")
+                value = int(value)
+            elif isinstance(default, float):
+                value = float(value)
+            elif isinstance(default, str):
+                if not isinstance(value, str):
+                    raise TypeError("expected a string")
+        except (TypeError, ValueError, OverflowError) as exc:
+            raise InvalidInputError(f"configuration key {key!r}: bad value {value!r} ({exc})") from exc
+        changes[key] = value
+    return dataclasses.replace(base, **changes)
+
+
+def default_config_path() -> Path:
+    """config/optimiser.yaml: the installed share copy if present, else the source tree's."""
+    src = Path(__file__).resolve().parents[1] / "config" / "optimiser.yaml"
+    if src.exists():
+        return src
+    try:  # installed: share/hsehv_opt/config/optimiser.yaml
+        from ament_index_python.packages import get_package_share_directory  # type: ignore
+
+        return Path(get_package_share_directory("hsehv_opt")) / "config" / "optimiser.yaml"
+    except Exception:  # noqa: BLE001 - fall back to built-in defaults
+        return src
+
+
+def load_config(path: str | Path | None = None, base: OptimiserConfig | None = None) -> OptimiserConfig:
+    """Read a YAML file (plain mapping, or a ROS params file ``<node>: ros__parameters: {...}``)."""
+    p = Path(path) if path is not None else default_config_path()
+    if path is None and not p.exists():
+        return base or OptimiserConfig()
+    try:
+        data = yaml.safe_load(p.read_text())
+    except OSError as exc:
+        raise InvalidInputError(f"cannot read config {p}: {exc.strerror or exc}") from exc
+    except yaml.YAMLError as exc:
+        raise InvalidInputError(f"config {p} is not valid YAML: {exc}") from exc
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InvalidInputError(f"config {p} must hold a mapping")
+    if len(data) == 1:
+        (only,) = data.values()
+        if isinstance(only, dict) and "ros__parameters" in only:
+            data = only["ros__parameters"] or {}
+    return from_mapping(data, base)
