@@ -1,0 +1,47 @@
+"""Shared fixtures of the hsehv_opt tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hsehv_opt.paper import load_table2
+from hsehv_opt.space import DesignSpace
+from hsehv_opt.surrogate import Surrogate
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session")
+def table2():
+    """Table 2 of the paper, from the test data copy."""
+    return load_table2(DATA / "table2.csv")
+
+
+@pytest.fixture(scope="session")
+def space():
+    return DesignSpace()
+
+
+@pytest.fixture(scope="session")
+def table2_surrogate(table2, space):
+    """Plain least-squares quadratic fitted to Table 2 (the paper's eq 31, corrected)."""
+    return Surrogate.fit(table2.x_si, table2.d1, lower=space.lower, upper=space.upper)
+
+
+def sim_available() -> bool:
+    try:
+        import hsehv_sim.batch  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+requires_sim = pytest.mark.skipif(not sim_available(), reason="hsehv_sim.batch not importable")
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
