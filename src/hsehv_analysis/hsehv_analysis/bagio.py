@@ -94,13 +94,48 @@ def make_message(msgtype: str, stamp_ns: int, x: float, y: float, z: float, fram
         if CARSTATE not in T:
             msg = 'hsehv_msgs message definitions not found (build the workspace or use the source tree)'
             raise UnsupportedFormatError(msg)
-        return T[CARSTATE](
-            header=header, trip=0, sequence=0, trip_time=0.0, y=0.0, theta=0.0, y_dot=0.0, theta_dot=0.0,
-            y_ddot=y, theta_ddot=0.0, floor_point_offset=0.0, floor_acceleration=y, car_speed=0.0,
-            car_acceleration=z,
-        )
+        return carstate_block(stamp_ns, np.array([y]), np.array([z]), 0.0, frame_id)
     msg = f'unsupported acceleration type {msgtype}; expected one of {", ".join(ACCEL_TYPES)}'
     raise UnsupportedFormatError(msg)
+
+
+def carstate_block(stamp_ns: int, y: FloatArray, z: FloatArray, dt: float, frame_id: str = '') -> object:
+    """Build a hsehv_msgs/CarState block (floor acceleration y, car acceleration z, period dt)."""
+    T = typestore().types
+    stamp = T['builtin_interfaces/msg/Time'](sec=int(stamp_ns // 1_000_000_000), nanosec=int(stamp_ns % 1_000_000_000))
+    header = T['std_msgs/msg/Header'](stamp=stamp, frame_id=frame_id)
+    n = len(y)
+    zero = np.zeros(n)
+    return T[CARSTATE](
+        header=header, trip=0, first_sequence=0, dt=float(dt), floor_point_offset=0.0,
+        trip_time=np.arange(n) * dt, y=zero, theta=zero, y_dot=zero, theta_dot=zero,
+        y_ddot=np.asarray(y, dtype=np.float64), theta_ddot=zero,
+        floor_acceleration=np.asarray(y, dtype=np.float64), car_speed=zero,
+        car_acceleration=np.asarray(z, dtype=np.float64), trip_end=False,
+    )
+
+
+def decode_carstate(raws: list[bytes]) -> tuple[npt.NDArray[np.int64], FloatArray, int]:
+    """Decode CarState blocks into per-sample stamps [ns] and xyz; return also the malformed count."""
+    ts = typestore()
+    stamps, rows, bad = [], [], 0
+    for raw in raws:
+        try:
+            msg: Any = ts.deserialize_cdr(raw, CARSTATE)
+            st = msg.header.stamp
+            ns0 = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            y = np.asarray(msg.floor_acceleration, dtype=np.float64)
+            z = np.asarray(msg.car_acceleration, dtype=np.float64)
+            if y.size != z.size:
+                raise ValueError('array lengths differ')
+        except Exception:  # noqa: BLE001 - malformed message
+            bad += 1
+            continue
+        stamps.append(ns0 + np.round(np.arange(y.size) * float(msg.dt) * 1e9).astype(np.int64))
+        rows.append(np.column_stack([np.zeros(y.size), y, z]))
+    if not rows:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), bad
+    return np.concatenate(stamps), np.vstack(rows), bad
 
 
 def extract(msgtype: str, msg: Any) -> tuple[int, float, float, float]:
@@ -113,7 +148,8 @@ def extract(msgtype: str, msg: Any) -> tuple[int, float, float, float]:
     if msgtype == ACCEL:
         v = msg.accel.linear
         return ns, v.x, v.y, v.z
-    return ns, 0.0, msg.floor_acceleration, msg.car_acceleration
+    msg_ = f'{msgtype} is decoded by decode_carstate'
+    raise UnsupportedFormatError(msg_)
 
 
 @dataclass(frozen=True)
@@ -144,11 +180,6 @@ def layout(msgtype: str, frame_len: int) -> Layout:
         sec = find(struct.pack('<i', _SENT_SEC))
         nsec = find(struct.pack('<I', _SENT_NSEC))
         xyz = tuple(find(struct.pack('<d', v)) for v in _SENT)
-        if msgtype == CARSTATE:
-            xyz = (None, xyz[1], xyz[2])
-            # y_ddot carries the same sentinel; floor_acceleration is the later one.
-            j = raw.rfind(struct.pack('<d', _SENT[1]))
-            xyz = (None, j, xyz[2])
         assert sec is not None and nsec is not None
         _LAYOUTS[key] = Layout(len(raw), sec, nsec, xyz)  # type: ignore[arg-type]
     return _LAYOUTS[key]
@@ -330,8 +361,16 @@ class BagSource:
         origin: float | None,
         has_sound: bool,
     ) -> tuple[Recording | None, int | None, float | None]:
-        stamps, xyz, bad = decode_batch(self.msgtype, raws)
-        log_ns = np.asarray(logs, dtype=np.int64)
+        if self.msgtype == CARSTATE:
+            stamps, xyz, nbad = decode_carstate(raws)
+            self.malformed += nbad
+            log_ns = stamps.copy()
+            level = sounds[-1] if sounds else np.nan
+            sounds = [level] * stamps.size
+            bad = np.zeros(stamps.size, dtype=bool)
+        else:
+            stamps, xyz, bad = decode_batch(self.msgtype, raws)
+            log_ns = np.asarray(logs, dtype=np.int64)
         if bad.any():
             self.malformed += int(bad.sum())
             good = ~bad
@@ -402,6 +441,8 @@ class AccelBagWriter:
         self.writer.open()
         self.conn = self.writer.add_connection(topic, msgtype, typestore=ts)
         self.sound_conn = self.writer.add_connection(sound_topic, FLOAT64, typestore=ts) if sound_topic else None
+        if msgtype == CARSTATE:
+            return
         self.layout = layout(msgtype, len(frame_id.encode()))
         self.template = np.frombuffer(
             bytes(ts.serialize_cdr(make_message(msgtype, 0, 0.0, 0.0, 0.0, frame_id), msgtype)), dtype=np.uint8,
@@ -411,6 +452,14 @@ class AccelBagWriter:
         """Append samples (times in seconds of the source clock)."""
         ns = np.round(np.asarray(times, dtype=np.float64) * 1e9).astype(np.int64)
         n = ns.size
+        if self.msgtype == CARSTATE:
+            ts = typestore()
+            dt = float(np.median(np.diff(ns))) * 1e-9 if n > 1 else 0.0
+            for start in range(0, n, 64):
+                blk = slice(start, start + 64)
+                msg = carstate_block(int(ns[start]), np.asarray(y)[blk], np.asarray(z)[blk], dt, self.frame_id)
+                self.writer.write(self.conn, int(ns[start]), bytes(ts.serialize_cdr(msg, CARSTATE)))
+            return
         arr = np.tile(self.template, (n, 1))
         lay = self.layout
         arr[:, lay.sec:lay.sec + 4] = (ns // 1_000_000_000).astype('<i4').view(np.uint8).reshape(n, 4)

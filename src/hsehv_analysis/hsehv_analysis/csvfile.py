@@ -100,4 +100,5 @@ def write_csv(path: Path | str, rec: Recording) -> None:
     if rec.sound is not None:
         cols.append(rec.sound)
         names.append('sound')
-    np.savetxt(path, np.column_stack(cols), delimiter=',', header=','.join(names), comments='', fmt='%.9g')
+    fmt = ['%.9f'] + ['%.10g'] * (len(cols) - 1)
+    np.savetxt(path, np.column_stack(cols), delimiter=',', header=','.join(names), comments='', fmt=fmt)

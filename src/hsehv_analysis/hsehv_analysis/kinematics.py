@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
+from scipy.signal import lfilter
 
 from .recording import Recording
 
@@ -196,10 +197,13 @@ class RunSegmenter:
         trig = int(np.argmax(dev)) if dev.any() else -1
         stop = cols[0].size if trig < 0 else pos + trig
         if stop > pos:
-            alpha = 1.0 - math.exp(-(stop - pos) / (self.options.rest_tau_s * self.fs))
-            means = np.array([np.nanmean(c[pos:stop]) for c in cols[1:4]])
-            ok = np.isfinite(means)
-            self._baseline[ok] += alpha * (means[ok] - self._baseline[ok])
+            # Per-sample exponential average, so that results do not depend on chunk sizes.
+            alpha = 1.0 - math.exp(-1.0 / (self.options.rest_tau_s * self.fs))
+            for k in range(3):
+                seg = cols[k + 1][pos:stop]
+                seg = np.where(np.isfinite(seg), seg, self._baseline[k])
+                out, _ = lfilter([alpha], [1.0, alpha - 1.0], seg, zi=[(1.0 - alpha) * self._baseline[k]])
+                self._baseline[k] = out[-1]
         self._append(cols, pos, stop)
         self._trim_preroll()
         if trig >= 0:
