@@ -143,6 +143,7 @@ def run_moga(problem: Problem, settings: GASettings, *,
         if hypervolume is not None and (gen % record_every == 0 or last or gen == 1):
             opt = algo.opt
             F = arch_f if use_archive else _feasible_front(opt)
+            F = _unscale(problem, F)
             hv = float(hypervolume(F)) if len(F) else 0.0
             rep = Progress(gen, int(settings.generations), int(algo.evaluator.n_eval), hv,
                            time.perf_counter() - t0)
@@ -158,6 +159,7 @@ def run_moga(problem: Problem, settings: GASettings, *,
         res = algo.result()
         X = np.atleast_2d(res.X) if res.X is not None else np.empty((0, 3))
         F = np.atleast_2d(res.F) if res.F is not None else np.empty((0, problem.n_obj))
+    F = _unscale(problem, F)
     order = np.argsort(F[:, 0]) if len(F) else np.arange(0)
     return MogaResult(X[order], F[order], int(algo.evaluator.n_eval), int(algo.n_gen) - 1,
                       time.perf_counter() - t0, history, settings.algorithm)
@@ -190,3 +192,8 @@ def _merge_archive(arch_x: np.ndarray, arch_f: np.ndarray, pop) -> tuple[np.ndar
     X, F = X[uniq], F[uniq]
     idx = nondominated(F)
     return X[idx], F[idx]
+
+
+def _unscale(problem: Problem, F: np.ndarray) -> np.ndarray:
+    fn = getattr(problem, "unscale", None)
+    return fn(F) if fn is not None else F

@@ -20,18 +20,20 @@ class DesignProblem(Problem):
 
     ``d1`` is any vectorised callable (n, 3) -> (n,): a surrogate's ``predict`` or the true model.
     ``penalty`` > 0 folds the constraint violation into the objectives instead (for MOEA/D, which
-    accepts no constraints): F += penalty * max(G, 0).sum().
+    accepts no constraints): F += penalty * max(G, 0).sum(). ``objective_scale`` divides the
+    objectives pymoo sees (decomposition methods need comparable ranges); :meth:`unscale` undoes it.
     """
 
     def __init__(self, space: DesignSpace, d1: Callable[[np.ndarray], np.ndarray], *,
                  use_d3: bool = False, coupled: bool = False, threshold: float = 2.0,
-                 penalty: float = 0.0) -> None:
+                 penalty: float = 0.0, objective_scale: np.ndarray | None = None) -> None:
         self.space = space
         self.d1_fn = d1
         self.use_d3 = use_d3
         self.coupled = coupled
         self.threshold = threshold
         self.penalty = penalty
+        self.objective_scale = None if objective_scale is None else np.asarray(objective_scale, float)
         super().__init__(n_var=3, n_obj=3 if use_d3 else 2,
                          n_ieq_constr=0 if penalty > 0 else 2,
                          xl=space.xl, xu=space.xu, vtype=float)
@@ -55,4 +57,10 @@ class DesignProblem(Problem):
             F = F + self.penalty * np.maximum(G, 0.0).sum(axis=1, keepdims=True)
         else:
             out["G"] = G
+        if self.objective_scale is not None:
+            F = F / self.objective_scale
         out["F"] = F
+
+    def unscale(self, F: np.ndarray) -> np.ndarray:
+        """Objectives as pymoo saw them back to objective units."""
+        return F if self.objective_scale is None else np.asarray(F) * self.objective_scale

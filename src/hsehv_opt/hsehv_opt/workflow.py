@@ -150,6 +150,17 @@ def reference_front_for(problem: DesignProblem, space: DesignSpace,
     return xs[idx], F[idx]
 
 
+def search_problem(problem: DesignProblem, ref_F: np.ndarray, algorithm: str) -> DesignProblem:
+    """The problem the GA sees: MOEA/D takes no constraints (penalty) and needs objectives of
+    comparable range (scaled by the reference front's range); the others take ``problem`` as is."""
+    if algorithm != "moead":
+        return problem
+    scale = np.maximum(ref_F.max(axis=0) - ref_F.min(axis=0), 1e-9)
+    return DesignProblem(problem.space, problem.d1_fn, use_d3=problem.use_d3,
+                         coupled=problem.coupled, threshold=problem.threshold, penalty=100.0,
+                         objective_scale=scale)
+
+
 def run(config: OptimiserConfig, *, samples: tuple[np.ndarray, np.ndarray] | None = None,
         progress: ProgressHook | None = None, cancel: Callable[[], bool] | None = None,
         verify: bool = True) -> WorkflowResult:
@@ -194,8 +205,7 @@ def run(config: OptimiserConfig, *, samples: tuple[np.ndarray, np.ndarray] | Non
     check_cancel()
 
     problem = DesignProblem(space, sur.predict, use_d3=cfg.use_d3,
-                            coupled=cfg.coupled_frequencies, threshold=cfg.min_frequency,
-                            penalty=100.0 if cfg.algorithm == "moead" else 0.0)
+                            coupled=cfg.coupled_frequencies, threshold=cfg.min_frequency)
     t2 = time.perf_counter()
     _, ref_F = reference_front_for(problem, space, cfg.reference_grid)
     if len(ref_F) == 0:
@@ -205,9 +215,10 @@ def run(config: OptimiserConfig, *, samples: tuple[np.ndarray, np.ndarray] | Non
     ref_hv = hypervolume(ref_F, ref_pt) if problem.n_obj <= 3 else float("nan")
     timings["reference_front"] = time.perf_counter() - t2
 
+    search = search_problem(problem, ref_F, cfg.algorithm)
     hook("searching", None)
     t3 = time.perf_counter()
-    moga = run_moga(problem, cfg.ga(), hypervolume=lambda F: hypervolume(F, ref_pt),
+    moga = run_moga(search, cfg.ga(), hypervolume=lambda F: hypervolume(F, ref_pt),
                     progress=lambda p: hook("searching", p), cancel=cancel,
                     record_every=cfg.hv_every)
     timings["search"] = time.perf_counter() - t3

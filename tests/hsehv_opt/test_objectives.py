@@ -1,0 +1,68 @@
+import numpy as np
+import pytest
+
+from hsehv_opt.errors import InvalidInputError
+from hsehv_opt.objectives import (SimulationSettings, TrueModel, frequency_constraints,
+                                  natural_frequencies)
+from hsehv_opt.space import DesignSpace
+
+from conftest import requires_sim
+
+
+def test_table1_frequencies():
+    # Table 1 design: k = 1e5 N/m, L = 6.5 m -> eq 17 gives 2.569 / 3.672 Hz.
+    sp = DesignSpace((5e4, 500, 6.4), (5e5, 5000, 6.7))
+    f1, f2 = natural_frequencies(np.array([[1e5, 1000.0, 6.5]]), sp)
+    assert f1[0] == pytest.approx(2.569, abs=1e-3) and f2[0] == pytest.approx(3.672, abs=1e-3)
+
+
+@requires_sim
+def test_decoupled_matches_simulator_and_coupled_option():
+    from hsehv_sim.frequencies import coupled_frequencies, decoupled_frequencies
+
+    sp = DesignSpace()
+    x = np.array([[2.2884e5, 4754.9, 6.7], [4e5, 1000, 6.45]])
+    for load in (0.0, 1600.0):
+        ours = natural_frequencies(x, sp, load=load)
+        ref = decoupled_frequencies(x[:, 0], x[:, 2] - 3.7, 3.7, 1535.0, 8090.0, load)
+        np.testing.assert_allclose(ours, ref)
+        cpl = natural_frequencies(x, sp, load=load, coupled=True)
+        np.testing.assert_allclose(cpl, coupled_frequencies(x[:, 0], x[:, 2] - 3.7, 3.7,
+                                                            1535.0, 8090.0, load))
+    f1, f2 = natural_frequencies(np.array([[1e5, 1000.0, 6.5]]), sp, coupled=True)
+    assert f1[0] == pytest.approx(2.523, abs=1e-3) and f2[0] == pytest.approx(3.704, abs=1e-3)
+
+
+def test_constraints_sign():
+    sp = DesignSpace((5e4, 500, 6.4), (5e5, 5000, 6.7))
+    # f1 at full load (3135 kg) crosses 2 Hz at k = (4 pi)^2 * 3135 / 4 ~ 1.2376e5 N/m.
+    k_star = (4 * np.pi) ** 2 * 3135.0 / 4.0
+    g = frequency_constraints(np.array([[k_star * 0.99, 1000, 6.5], [k_star * 1.01, 1000, 6.5]]),
+                              sp, threshold=2.0)
+    assert g[0, 0] > 0 > g[1, 0]
+    assert np.all(g[:, 1] < 0)
+    g3 = frequency_constraints(np.array([[k_star * 1.01, 1000, 6.5]]), sp, threshold=3.0)
+    assert g3[0, 0] > 0
+
+
+def test_bad_objective_and_settings(space):
+    with pytest.raises(InvalidInputError, match="unknown objective"):
+        TrueModel(space, "rms")
+    with pytest.raises(InvalidInputError, match="start"):
+        SimulationSettings(start="middle").validate()
+    with pytest.raises(InvalidInputError, match="dt"):
+        SimulationSettings(dt=0.0).validate()
+
+
+@requires_sim
+def test_true_model_batch_and_trends(space):
+    m = TrueModel(space)
+    x = np.array([[3e5, 1000.0, 6.55], [3e5, 4000.0, 6.55], [3e5, 2500.0, 6.4], [3e5, 2500.0, 6.7]])
+    d1 = m.d1(x)
+    assert m.evaluations == 4 and np.all(d1 > 0)
+    assert d1[1] < d1[0]  # damping helps (Fig 7b)
+    from hsehv_sim.batch import peak_to_peak_sine
+    np.testing.assert_allclose(d1[0], peak_to_peak_sine(3e5, 1000.0, 2.85, 3.7))
+    st = TrueModel(space, "steady_pp").d1(x)
+    assert np.all(st > 0) and np.all(np.isfinite(st))
+    assert "from rest" in m.note and "dt = 0.001 s" in m.note
