@@ -1,0 +1,1 @@
+"""rclpy nodes of hsehv_analysis (thin wrappers around the library)."""

@@ -1,0 +1,111 @@
+"""Recorder node: raw subscriptions into a rosbag2 bag written with rosbags.
+
+Parameters: ``topics`` (string array), ``output`` (bag folder), ``storage`` (mcap or sqlite3).
+On SIGINT or SIGTERM the bag is closed, so every message the node received is in it. After each
+written message the node publishes the running count on ``~/count`` (std_msgs/UInt64), and logs
+the final count when it closes.
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from rosbags.rosbag2 import StoragePlugin, Writer
+from std_msgs.msg import UInt64
+
+from hsehv_analysis.bagio import typestore
+
+
+def _import_type(name: str) -> type:
+    pkg, _, cls = name.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), cls)
+
+
+class Recorder(Node):
+    """Record chosen topics into a bag."""
+
+    def __init__(self) -> None:
+        """Declare parameters and open the bag."""
+        super().__init__('recorder')
+        self.declare_parameter('topics', ['car/imu'], ParameterDescriptor(description='topics to record'))
+        self.declare_parameter('output', '', ParameterDescriptor(description='bag folder; empty: recording_<time>'))
+        self.declare_parameter('storage', 'mcap', ParameterDescriptor(description='mcap or sqlite3'))
+        self.topics = [str(t) for t in self.get_parameter('topics').value]
+        out = str(self.get_parameter('output').value) or time.strftime('recording_%Y%m%d_%H%M%S')
+        storage = str(self.get_parameter('storage').value)
+        plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
+        self.writer = Writer(Path(out), version=9, storage_plugin=plugin)
+        self.writer.open()
+        self.path = out
+        self.count = 0
+        self.conns: dict[str, object] = {}
+        self.subs = []
+        self.closed = False
+        self.pub = self.create_publisher(UInt64, '~/count', 10)
+        self.timer = self.create_timer(0.2, self.discover)
+        self.get_logger().info(f'recording {self.topics} into {out} ({storage})')
+
+    def discover(self) -> None:
+        """Subscribe to the topics as soon as their types are known."""
+        known = dict(self.get_topic_names_and_types())
+        for topic in self.topics:
+            full = self.resolve_topic_name(topic)
+            if full in self.conns or full not in known:
+                continue
+            typename = known[full][0]
+            conn = self.writer.add_connection(full, typename, typestore=typestore())
+            self.conns[full] = conn
+            sub = self.create_subscription(
+                _import_type(typename), full, lambda raw, c=conn: self.on_message(c, raw), qos_profile_sensor_data, raw=True,
+            )
+            self.subs.append(sub)
+            self.get_logger().info(f'subscribed {full} [{typename}]')
+
+    def on_message(self, conn: object, raw: bytes) -> None:
+        """Write one raw message and acknowledge it."""
+        if self.closed:
+            return
+        self.writer.write(conn, time.time_ns(), raw)  # type: ignore[arg-type]
+        self.count += 1
+        self.pub.publish(UInt64(data=self.count))
+
+    def close(self) -> None:
+        """Close the bag (idempotent)."""
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+            print(f'recorder: closed {self.path} with {self.count} messages', flush=True)
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run until SIGINT or SIGTERM, then close the bag."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = Recorder()
+    stop = []
+
+    def handler(signum: int, frame: object) -> None:
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        while not stop and rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(0)
+
+
+if __name__ == '__main__':
+    main()
