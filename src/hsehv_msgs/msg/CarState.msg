@@ -1,15 +1,18 @@
-# Horizontal state of the 2-DOF car model (y, theta) at one instant.
-std_msgs/Header header        # stamp: simulated time of this sample
-uint32 trip                   # trip number the state belongs to
-uint64 sequence               # sample index within the trip
-float64 trip_time             # simulated time since the start of the trip [s]
-float64 y                     # horizontal displacement of the mass centre, + right [m]
-float64 theta                 # rotation about the mass centre, + counter-clockwise [rad]
-float64 y_dot                 # horizontal velocity of the mass centre [m/s]
-float64 theta_dot             # angular velocity [rad/s]
-float64 y_ddot                # horizontal acceleration of the mass centre [m/s^2]
-float64 theta_ddot            # angular acceleration [rad/s^2]
+# A block of consecutive states of the 2-DOF car model (y, theta), one per excitation sample.
+# Sample i of the block is sample first_sequence + i of the trip.
+std_msgs/Header header        # stamp: simulated time of the first sample of the block
+uint32 trip                   # trip number the states belong to
+uint64 first_sequence         # index within the trip of the first sample
+float64 dt                    # sample period [s]
 float64 floor_point_offset    # height of the evaluated floor point above the mass centre (negative: below) [m]
-float64 floor_acceleration    # horizontal acceleration at that floor point [m/s^2]
-float64 car_speed             # vertical speed of the car, + up [m/s]
-float64 car_acceleration      # vertical acceleration of the car, + up [m/s^2]
+float64[] trip_time           # simulated time since the start of the trip, per sample [s]
+float64[] y                   # horizontal displacement of the mass centre, + right [m]
+float64[] theta               # rotation about the mass centre, + counter-clockwise [rad]
+float64[] y_dot               # horizontal velocity of the mass centre [m/s]
+float64[] theta_dot           # angular velocity [rad/s]
+float64[] y_ddot              # horizontal acceleration of the mass centre [m/s^2]
+float64[] theta_ddot          # angular acceleration [rad/s^2]
+float64[] floor_acceleration  # horizontal acceleration at the floor point [m/s^2]
+float64[] car_speed           # vertical speed of the car, + up [m/s]
+float64[] car_acceleration    # vertical acceleration of the car, + up, gravity excluded [m/s^2]
+bool trip_end                 # true when the block ends the trip

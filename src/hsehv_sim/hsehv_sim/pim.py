@@ -77,28 +77,55 @@ class LinearLoadStepper:
 
 
 class StreamingIntegrator:
-    """Step-by-step precise integration of one design under a sampled load.
+    """Precise integration of one design under a sampled load, block by block.
 
-    Feed the load at each new sample with :meth:`push`; the first push only sets the load at the
-    initial time. The state starts at rest unless ``z0`` is given.
+    Feed the loads of consecutive samples with :meth:`push`; the very first sample only sets the
+    load at the initial time (the state there is ``z0``, rest by default). The state is kept between
+    calls, so a stream cut into blocks gives exactly the same result as one call with all samples.
     """
 
     def __init__(self, h: np.ndarray, dt: float, z0: np.ndarray | None = None,
                  doublings: int = DEFAULT_DOUBLINGS):
+        self.doublings = doublings
         self.stepper = LinearLoadStepper(h, dt, doublings)
         n = self.stepper.h.shape[-1]
         self.z = np.zeros(n) if z0 is None else np.asarray(z0, dtype=float).copy()
         self.r: np.ndarray | None = None
         self.steps = 0
 
-    def push(self, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Advance to the sample whose load is ``r``; return (state, state derivative) there."""
-        r = np.asarray(r, dtype=float)
-        if self.r is not None:
-            self.z = self.stepper.step(self.z, self.r, r)
-            self.steps += 1
-        self.r = r.copy()
-        return self.z, self.stepper.derivative(self.z, r)
+    def push(self, r: np.ndarray, skipped: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Advance through the samples whose loads are the rows of ``r`` (m, n).
+
+        ``skipped`` samples missing before ``r[0]`` are bridged by one step of ``(skipped + 1) dt``
+        with the load linear across the gap. Returns (states, state derivatives), each (m, n).
+        """
+        r = np.atleast_2d(np.asarray(r, dtype=float))
+        m = r.shape[0]
+        st = self.stepper
+        states = np.empty((m, st.h.shape[-1]))
+        first = 0
+        if self.r is None:
+            states[0] = self.z
+            first = 1
+        elif skipped > 0:
+            bridge = LinearLoadStepper(st.h, st.dt * (skipped + 1), self.doublings)
+            self.z = bridge.step(self.z, self.r, r[0])
+            states[0] = self.z
+            first = 1
+            self.steps += skipped + 1
+        if first < m:
+            loads = np.concatenate([r[first - 1:first] if first else self.r[None, :], r[first:]])
+            b = -(np.diff(loads, axis=0) / st.dt) @ st.h_inv.T
+            forcing = (b - loads[:-1]) @ st.f_matrix.T + b * st.dt
+            t_matrix = st.t_matrix
+            z = self.z
+            for i in range(first, m):
+                z = t_matrix @ z + forcing[i - first]
+                states[i] = z
+            self.z = z
+            self.steps += m - first
+        self.r = r[-1].copy()
+        return states, states @ st.h.T + r
 
     def reset(self, z0: np.ndarray | None = None) -> None:
         """Back to rest (or ``z0``) with no load history, for the next trip."""
