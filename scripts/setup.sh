@@ -40,6 +40,9 @@ else
   export AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv"
 fi
 
+mkdir -p "$top/log"
+exec 9>"$top/log/.build.lock"
+flock 9  # one colcon build of this workspace at a time
 say "building the workspace (colcon build --base-paths src)"
 export PYTHONWARNINGS="ignore::DeprecationWarning,ignore::UserWarning"
 colcon --log-base "$top/log/colcon" build --base-paths src \
