@@ -1,0 +1,289 @@
+"""Command line: ``python -m hsehv_opt {optimise,table2,evaluate,compare,direct}``.
+
+Bad input exits with status 2 and one line on stderr; progress of long runs goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Sequence
+
+import numpy as np
+
+from hsehv_opt.errors import CancelledError, OptimiserError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit 2 (argparse prints usage too; keep it short)
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _config(args):
+    from hsehv_opt.config import load_config
+
+    cfg = load_config(args.config) if args.config else load_config()
+    changes = {}
+    for key in ("algorithm", "seed", "generations", "population", "objective", "surrogate",
+                "weight"):
+        v = getattr(args, key, None)
+        if v is not None:
+            changes[key] = v
+    if getattr(args, "use_d3", False):
+        changes["use_d3"] = True
+    if getattr(args, "coupled", False):
+        changes["coupled_frequencies"] = True
+    return cfg.replace(**changes).validate()
+
+
+def _progress_printer(quiet: bool):
+    t0 = time.perf_counter()
+
+    def hook(phase, prog):
+        if quiet:
+            return
+        if prog is None:
+            print(f"[{time.perf_counter() - t0:7.2f} s] {phase}", file=sys.stderr, flush=True)
+        elif prog.generation % 50 == 0 or prog.generation == prog.generations:
+            print(f"[{time.perf_counter() - t0:7.2f} s] generation {prog.generation}/"
+                  f"{prog.generations}, {prog.evaluations} evaluations, HV {prog.hypervolume:.6g}",
+                  file=sys.stderr, flush=True)
+
+    return hook
+
+
+def cmd_optimise(args) -> int:
+    from hsehv_opt.samples import read_samples
+    from hsehv_opt.workflow import run
+
+    cfg = _config(args)
+    samples = read_samples(args.samples) if args.samples else None
+    res = run(cfg, samples=samples, progress=_progress_printer(args.quiet))
+    out = res.to_dict(front_limit=args.front_limit)
+    if args.plot:
+        from hsehv_opt.plots import plot_all
+
+        out["plots"] = [str(p) for p in plot_all(res, args.plot)]
+    if args.json:
+        print(json.dumps(_jsonable(out), indent=1))
+        return 0
+    c = out["chosen"]
+    s = out["surrogate"]
+    print(f"objective      {cfg.objective}: {res.objective_note}")
+    print(f"surrogate      {s['kind']}, R^2 train {s['r2_train']:.4f}, test {s['r2_test']:.4f} "
+          f"(max |error| {s['test_max_abs_error']:.4g} m/s^2, {s['n_train']} + {s['n_test']} samples)")
+    print(f"search         {cfg.algorithm}, {out['population']} x {out['generations']}, "
+          f"{out['evaluations']} evaluations, front {out['front_size']} points")
+    print(f"hypervolume    {out['hypervolume']:.6g} (reference {out['reference_point']}, "
+          f"ratio to dense front {out['hv_ratio_to_reference']:.5f})")
+    print(f"chosen         k = {c['k_kn_m']:.2f} kN/m, c = {c['c_n_s_m']:.1f} N s/m, "
+          f"L = {c['L_m']:.4f} m, mu = {c['mu']:.3f}")
+    print(f"               d1 = {c['d1']:.4f} (surrogate), {c['d1_verified']:.4f} m/s^2 (true), "
+          f"d2 = {c['d2']:.3f} Hz")
+    print("load sweep     load [kg]   d1 [m/s^2]  f1 f2 eq17 [Hz]  f1 f2 coupled [Hz]")
+    for r in out["load_sweep"]:
+        print(f"               {r['load']:8.0f}   {r['d1']:.4f}      {r['f1_decoupled']:.3f} "
+              f"{r['f2_decoupled']:.3f}    {r['f1_coupled']:.3f} {r['f2_coupled']:.3f}")
+    print(f"wall time      {out['wall_s']:.2f} s")
+    return 0
+
+
+def table2_report(generations: int = 200, seed: int = 1, weight: float = 0.6) -> dict:
+    """Fit Table 2, compare with eq 31, and optimise the fitted surrogate (paper units in output)."""
+    from hsehv_opt.algorithms import GASettings, run_moga
+    from hsehv_opt.objectives import d3_linear_fit, natural_frequencies
+    from hsehv_opt.paper import (EQ31_MISPRINTED_INDEX, EQ31_PRINTED, EQ32_P1, EQ32_P2,
+                                 EQ37_DESIGN_PAPER_UNITS, EQ37_OBJECTIVES, load_table2)
+    from hsehv_opt.problem import DesignProblem
+    from hsehv_opt.selection import select
+    from hsehv_opt.space import DesignSpace, from_paper_units, to_paper_units
+    from hsehv_opt.surrogate import PAPER_TERM_NAMES, Surrogate
+
+    t = load_table2()
+    space = DesignSpace()
+    sur = Surrogate.fit(t.x_si, t.d1, lower=space.lower, upper=space.upper)
+    coef = sur.rsm.coefficients_paper()
+    terms = [{"term": n, "fit": float(c), "eq31_printed": float(p),
+              "rel_diff": float(c / p - 1.0), "misprint": i == EQ31_MISPRINTED_INDEX}
+             for i, (n, c, p) in enumerate(zip(PAPER_TERM_NAMES, coef, EQ31_PRINTED))]
+    problem = DesignProblem(space, sur.predict)
+    res = run_moga(problem, GASettings(generations=generations, seed=seed))
+    sel = select(res.F, weight)
+    paper_pt = from_paper_units(np.array([EQ37_DESIGN_PAPER_UNITS,
+                                          [EQ37_DESIGN_PAPER_UNITS[0], 5000.0, 6.7]]))
+    f1, f2 = natural_frequencies(t.x_si, space)
+    p1, p2, r2 = d3_linear_fit(t.d2, t.d3)
+    return {
+        "coefficients": terms,
+        "r2_train": sur.r2(t.x_si, t.d1),
+        "eq32": {"p1": p1, "p2": p2, "r2": r2, "paper_p1": EQ32_P1, "paper_p2": EQ32_P2},
+        "d2_rows_matching_eq17": int(np.sum(np.round(-f1, 2) == t.d2)),
+        "d3_rows_matching_eq17": int(np.sum(np.round(-f2, 2) == t.d3)),
+        "front_ends_paper_units": [to_paper_units(res.X[0]).tolist(),
+                                   to_paper_units(res.X[-1]).tolist()],
+        "front_ends_objectives": [res.F[0].tolist(), res.F[-1].tolist()],
+        "chosen_paper_units": to_paper_units(res.X[sel.index]).tolist(),
+        "chosen_objectives": res.F[sel.index].tolist(),
+        "chosen_mu": sel.mu,
+        "weight": weight,
+        "paper_eq37_design": list(EQ37_DESIGN_PAPER_UNITS),
+        "paper_eq37_objectives": list(EQ37_OBJECTIVES),
+        "paper_design_d1_by_fit": float(sur.predict(paper_pt[:1])[0]),
+        "same_k_c5000_d1_by_fit": float(sur.predict(paper_pt[1:])[0]),
+        "note": "x1 = k in kN/m; eq 31's x2 coefficient is misprinted (fit about -3.4745e-4)",
+    }
+
+
+def cmd_table2(args) -> int:
+    rep = table2_report(args.generations, args.seed, args.weight if args.weight else 0.6)
+    if args.json:
+        print(json.dumps(_jsonable(rep), indent=1))
+        return 0
+    print("Table 2 fit (x1 = k in kN/m)      fit            eq 31 printed   rel. diff")
+    for r in rep["coefficients"]:
+        flag = "  <- misprint in eq 31" if r["misprint"] else ""
+        print(f"  {r['term']:8s}  {r['fit']:+.5e}   {r['eq31_printed']:+.5e}   "
+              f"{r['rel_diff']:+.2e}{flag}")
+    print(f"R^2 on the 30 rows: {rep['r2_train']:.4f}")
+    e = rep["eq32"]
+    print(f"eq 32 refit: p1 = {e['p1']:.4f}, p2 = {e['p2']:.4f}, R^2 = {e['r2']:.4f} "
+          f"(paper {e['paper_p1']}, {e['paper_p2']})")
+    print(f"front ends: {np.round(rep['front_ends_paper_units'], 2).tolist()} with (d1, d2) "
+          f"{np.round(rep['front_ends_objectives'], 4).tolist()}")
+    print(f"chosen (lambda = {rep['weight']}): {np.round(rep['chosen_paper_units'], 2).tolist()}, "
+          f"(d1, d2) = {np.round(rep['chosen_objectives'], 4).tolist()}, mu = {rep['chosen_mu']:.3f}")
+    print(f"paper eq 37 design {rep['paper_eq37_design']}: d1 by the fit "
+          f"{rep['paper_design_d1_by_fit']:.4f}; same k with c = 5000: "
+          f"{rep['same_k_c5000_d1_by_fit']:.4f} (dominates it)")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from hsehv_opt.workflow import evaluate_design
+
+    cfg = _config(args)
+    out = evaluate_design(cfg, [args.k, args.c, args.L], args.load)
+    print(json.dumps(_jsonable(out), indent=1))
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from dataclasses import asdict
+
+    from hsehv_opt.comparison import compare_algorithms
+    from hsehv_opt.indicators import reference_point
+    from hsehv_opt.problem import DesignProblem
+    from hsehv_opt.workflow import reference_front_for, run
+
+    cfg = _config(args).replace(generations=1)
+    res = run(cfg, progress=_progress_printer(True))  # samples + surrogate (1-generation search)
+    problem = DesignProblem(cfg.space(), res.surrogate.predict, coupled=cfg.coupled_frequencies,
+                            threshold=cfg.min_frequency)
+    _, ref_F = reference_front_for(problem, cfg.space(), cfg.reference_grid)
+    ref_pt = reference_point(ref_F)
+    base = _config(args).ga()
+    rows = compare_algorithms(problem, ref_F, ref_pt, args.algorithms.split(","),
+                              range(1, args.seeds + 1), base)
+    out = {"reference_point": ref_pt, "rows": [asdict(r) for r in rows]}
+    print(json.dumps(_jsonable(out), indent=1))
+    return 0
+
+
+def cmd_direct(args) -> int:
+    from hsehv_opt.direct import direct_optimise, surrogate_vs_direct
+    from hsehv_opt.workflow import run
+
+    cfg = _config(args)
+    res = run(cfg, progress=_progress_printer(args.quiet))
+    d = direct_optimise(cfg, progress=None)
+    out = {"direct_wall_s": d.wall_s, "direct_hv_ratio": d.hv_ratio,
+           "direct_true_evaluations": d.true_evaluations,
+           "direct_chosen": {"k_n_m": d.chosen_x[0], "c_n_s_m": d.chosen_x[1], "L_m": d.chosen_x[2],
+                             "d1": d.chosen_F[0], "d2": d.chosen_F[1]},
+           "surrogate_chosen": res.to_dict(front_limit=0)["chosen"],
+           "comparison": surrogate_vs_direct(res, d)}
+    print(json.dumps(_jsonable(out), indent=1))
+    return 0
+
+
+def _common(p) -> None:
+    p.add_argument("--config", help="YAML config (plain mapping or ROS params file)")
+    p.add_argument("--algorithm", choices=("nsga2", "spea2", "smsemoa", "moead"))
+    p.add_argument("--seed", type=int)
+    p.add_argument("--generations", type=int)
+    p.add_argument("--population", type=int)
+    p.add_argument("--objective", choices=("paper_pp", "steady_pp", "iso_max_pp", "iso_a95"))
+    p.add_argument("--surrogate", choices=("rsm", "rsm_rbf", "auto"))
+    p.add_argument("--weight", type=float, help="lambda of eq 36, in (0, 1)")
+    p.add_argument("--use-d3", action="store_true", help="keep d3 as a third objective")
+    p.add_argument("--coupled", action="store_true", help="coupled natural frequencies")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="python -m hsehv_opt", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("optimise", help="LHS + surrogate + MOGA + selection + verification")
+    _common(p)
+    p.add_argument("--samples", help="CSV k,c,L,d1 (SI) replacing the LHS training set")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="DIR", help="write front/surrogate/convergence PNGs")
+    p.add_argument("--front-limit", type=int, default=None, help="at most this many front points")
+    p.set_defaults(func=cmd_optimise)
+    p = sub.add_parser("table2", help="fit the paper's Table 2 and compare with eq 31")
+    p.add_argument("--generations", type=int, default=200)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--weight", type=float, default=0.6)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_table2)
+    p = sub.add_parser("evaluate", help="one design by the true model")
+    _common(p)
+    p.add_argument("--k", type=float, required=True, help="[N/m]")
+    p.add_argument("--c", type=float, required=True, help="[N s/m]")
+    p.add_argument("--L", type=float, required=True, help="[m]")
+    p.add_argument("--load", type=float, default=0.0, help="[kg]")
+    p.set_defaults(func=cmd_evaluate)
+    p = sub.add_parser("compare", help="Table-5-style comparison of algorithms over seeds")
+    _common(p)
+    p.add_argument("--algorithms", default="nsga2,spea2,smsemoa,moead")
+    p.add_argument("--seeds", type=int, default=10)
+    p.set_defaults(func=cmd_compare)
+    p = sub.add_parser("direct", help="NSGA-II on the true model vs the surrogate optimum")
+    _common(p)
+    p.set_defaults(func=cmd_direct)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except CancelledError as exc:
+        print(f"hsehv_opt: cancelled: {exc}", file=sys.stderr)
+        return 1
+    except (OptimiserError, ValueError) as exc:
+        print(f"hsehv_opt: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("hsehv_opt: interrupted", file=sys.stderr)
+        return 130
