@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from hsehv_opt.paper import load_table2
 from hsehv_opt.space import DesignSpace
 from hsehv_opt.surrogate import Surrogate
+
+from pathlib import Path
 
 DATA = Path(__file__).parent / "data"
 
@@ -29,17 +29,6 @@ def space():
 def table2_surrogate(table2, space):
     """Plain least-squares quadratic fitted to Table 2 (the paper's eq 31, corrected)."""
     return Surrogate.fit(table2.x_si, table2.d1, lower=space.lower, upper=space.upper)
-
-
-def sim_available() -> bool:
-    try:
-        import hsehv_sim.batch  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-requires_sim = pytest.mark.skipif(not sim_available(), reason="hsehv_sim.batch not importable")
 
 
 @pytest.fixture

@@ -1,3 +1,4 @@
+import importlib.util
 import json
 import subprocess
 import sys
@@ -7,7 +8,8 @@ import pytest
 
 from hsehv_opt.cli import main
 
-from conftest import requires_sim
+requires_sim = pytest.mark.skipif(importlib.util.find_spec("hsehv_sim") is None,
+                                  reason="hsehv_sim not importable")
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,3 +1,4 @@
+import importlib.util
 import numpy as np
 import pytest
 
@@ -6,7 +7,8 @@ from hsehv_opt.objectives import (SimulationSettings, TrueModel, frequency_const
                                   natural_frequencies)
 from hsehv_opt.space import DesignSpace
 
-from conftest import requires_sim
+requires_sim = pytest.mark.skipif(importlib.util.find_spec("hsehv_sim") is None,
+                                  reason="hsehv_sim not importable")
 
 
 def test_table1_frequencies():

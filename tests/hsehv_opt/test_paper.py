@@ -1,5 +1,6 @@
 """Table 2 of the paper: the fit gives back eq 31 (kN/m basis) except its misprinted x2 term."""
 
+from pathlib import Path
 import numpy as np
 import pytest
 
@@ -13,7 +14,7 @@ from hsehv_opt.selection import select
 from hsehv_opt.space import from_paper_units, to_paper_units
 from hsehv_opt.surrogate import quadratic_features
 
-from conftest import DATA
+DATA = Path(__file__).parent / "data"
 
 
 def test_packaged_table2_equals_test_copy(table2):

@@ -1,5 +1,6 @@
 """The whole workflow on the true model (hsehv_sim)."""
 
+import importlib.util
 import numpy as np
 import pytest
 
@@ -7,7 +8,8 @@ from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.errors import CancelledError
 from hsehv_opt.workflow import evaluate_design, run
 
-from conftest import requires_sim
+requires_sim = pytest.mark.skipif(importlib.util.find_spec("hsehv_sim") is None,
+                                  reason="hsehv_sim not importable")
 
 pytestmark = requires_sim
 

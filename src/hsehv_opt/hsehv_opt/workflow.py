@@ -164,7 +164,8 @@ def search_problem(problem: DesignProblem, ref_F: np.ndarray, algorithm: str) ->
 def run(config: OptimiserConfig, *, samples: tuple[np.ndarray, np.ndarray] | None = None,
         progress: ProgressHook | None = None, cancel: Callable[[], bool] | None = None,
         verify: bool = True) -> WorkflowResult:
-    """Run the whole workflow. ``samples`` = user (x, d1) training data replacing the LHS set."""
+    """Run the whole workflow. ``samples`` = user (x, d1) training data replacing the LHS set
+    (the refine loop then never adds simulator samples to it; the test set is still simulated)."""
     t0 = time.perf_counter()
     cfg = config.validate()
     hook = progress or _noop
@@ -197,7 +198,8 @@ def run(config: OptimiserConfig, *, samples: tuple[np.ndarray, np.ndarray] | Non
 
     ref = refine_surrogate(x_tr, y_tr, x_te, y_te, lower=space.lower, upper=space.upper,
                            kind=cfg.surrogate, r2_threshold=cfg.r2_threshold,
-                           max_iterations=cfg.max_refine, add_samples=add_samples,
+                           max_iterations=cfg.max_refine,
+                           add_samples=None if samples is not None else add_samples,
                            sigma=cfg.sigma())
     sur = ref.surrogate
     err = np.abs(sur.predict(x_te) - y_te) if len(x_te) else np.array([np.nan])
