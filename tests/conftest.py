@@ -1,0 +1,117 @@
+"""Fixtures shared by all hsehv tests: ROS 2 environment and installed executables."""
+
+from __future__ import annotations
+
+import os
+import random
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = (REPO / '..' / 'shared').resolve()
+
+
+def installed_executable(package: str, executable: str) -> Path:
+    """Path of an installed node executable, found through the ament index as ``ros2 run`` does."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    except ImportError:
+        pytest.skip('ament_index_python not importable: source scripts/env.sh (make test does)')
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        pytest.skip(f'{package} is not built: run make setup')
+    path = prefix / 'lib' / package / executable
+    if not path.is_file():
+        pytest.fail(f'{executable} is not installed in {path.parent}')
+    return path
+
+
+@pytest.fixture(scope='session')
+def ros_domain() -> int:
+    """A private ROS_DOMAIN_ID for this test run (also set in this process for in-process nodes)."""
+    domain = int(os.environ.get('HSEHV_TEST_DOMAIN', random.randint(110, 200)))
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return domain
+
+
+@pytest.fixture
+def ros_env_for(ros_domain, tmp_path) -> dict[str, str]:
+    """Environment for node subprocesses: the private domain, loopback discovery, logs in tmp."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_LOG_DIR'] = str(tmp_path / 'roslog')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+class NodeProcess:
+    """A node started from its installed executable; stopped with SIGINT at teardown."""
+
+    def __init__(self, path: Path, args: list[str], env: dict[str, str], log: Path):
+        self.log_path = log
+        self._log = open(log, 'w')
+        self.proc = subprocess.Popen([str(path), *args], env=env, stdout=self._log, stderr=subprocess.STDOUT)
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text()
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(2)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def start_node(ros_env_for, tmp_path):
+    """Start installed node executables; every one still running is stopped after the test."""
+    started: list[NodeProcess] = []
+
+    def start(package: str, executable: str, *args: str) -> NodeProcess:
+        node = NodeProcess(installed_executable(package, executable), list(args), ros_env_for,
+                           tmp_path / f'{executable}-{len(started)}.log')
+        started.append(node)
+        return node
+
+    yield start
+    for node in started:
+        node.stop()
+
+
+@pytest.fixture
+def rclpy_node(ros_domain):
+    """An rclpy node in this process (on the private domain) and a spin helper."""
+    rclpy = pytest.importorskip('rclpy')
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(f'hsehv_test_{os.getpid()}', context=context)
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def spin_until(predicate, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    node.spin_until = spin_until
+    yield node
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown(context=context)
