@@ -125,7 +125,7 @@ def test_analyser_live_and_service(node_ctx, ros_env, tmp_path: Path) -> None:
         assert live.boundary_mode == 'velocity_plateau'
         assert live.y.max_peak_to_peak == pytest.approx(ref.vibration['y'].pp.max_pkpk, rel=0.02)
         assert live.v_max == pytest.approx(ref.motion.v_max, rel=0.01)
-        assert live.jerk_max == pytest.approx(ref.motion.jerk_max, rel=0.03)
+        assert live.jerk_max == pytest.approx(ref.motion.jerk_max, rel=0.08)  # shorter live post-roll
 
         write_bag(tmp_path / 'bag', rec)
         cli = node.create_client(AnalyseBag, 'analyser/analyse_bag')
