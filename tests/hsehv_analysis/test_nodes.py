@@ -113,9 +113,9 @@ def test_analyser_live_and_service(node_ctx, ros_env, tmp_path: Path) -> None:
             m.header.stamp = Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
             m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = rec.x[k], rec.y[k], rec.z[k]
             pub.publish(m)
-            if k % 64 == 0:
+            if k % 16 == 0:  # best-effort sensor QoS: pace the publisher so that nothing is dropped
                 ex.spin_once(timeout_sec=0.0)
-                time.sleep(0.01)
+                time.sleep(0.004)
         bad = Imu()
         bad.linear_acceleration.z = float('nan')
         pub.publish(bad)
