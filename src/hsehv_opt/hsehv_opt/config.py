@@ -42,6 +42,7 @@ class OptimiserConfig:
     start: str = "rest"
     point: float = 0.0
     trip_dt: float = 2.0e-3
+    trip_travel: float = 200.0
     train_samples: int = 30
     test_samples: int = 10
     surrogate: str = "auto"
@@ -69,7 +70,8 @@ class OptimiserConfig:
         return DesignSpace(tuple(self.lower), tuple(self.upper), fixed)
 
     def simulation(self) -> SimulationSettings:
-        return SimulationSettings(self.duration, self.dt, self.start, self.point, self.trip_dt)
+        return SimulationSettings(self.duration, self.dt, self.start, self.point, self.trip_dt,
+                                  self.trip_travel)
 
     def ga(self) -> GASettings:
         return GASettings(self.algorithm, self.population, self.generations, self.crossover,

@@ -73,9 +73,10 @@ class SimulationSettings:
     start: str = "rest"  #: "rest" or "steady"
     point: float = 0.0  #: height above the mass centre where acceleration is taken [m]
     trip_dt: float = 2.0e-3  #: step of the whole-trip simulation (ISO objectives) [s]
+    trip_travel: float = 200.0  #: travel of the simulated trip (ISO objectives) [m]
 
     def validate(self) -> "SimulationSettings":
-        for name in ("duration", "dt", "trip_dt"):
+        for name in ("duration", "dt", "trip_dt", "trip_travel"):
             v = float(getattr(self, name))
             if not math.isfinite(v) or v <= 0.0:
                 raise InvalidInputError(f"simulation {name} must be finite and > 0, got {v!r}")
@@ -110,6 +111,8 @@ class TrueModel:
         f = self.space.fixed
         extra = (f"; A1 = {f.amplitude:g} m, A2 = {f.amplitude_right:g} m, v = {f.speed:g} m/s, "
                  f"wavelength = {f.wavelength:g} m")
+        if self.objective.startswith("iso_"):
+            extra += f", trip travel = {s.trip_travel:g} m, dt = {s.trip_dt:g} s"
         if self.objective == "paper_pp":
             extra += (f", duration = {s.duration:g} s, dt = {s.dt:g} s, start = {s.start}, "
                       f"point = {s.point:g} m")
@@ -141,7 +144,8 @@ class TrueModel:
     def _iso_one(self, x: np.ndarray, load: float) -> float:
         from hsehv_opt.iso import iso_objective
 
-        return iso_objective(self.space, x, load, self.objective, self.settings.trip_dt)
+        return iso_objective(self.space, x, load, self.objective, self.settings.trip_dt,
+                             self.settings.trip_travel)
 
 
 def _require_analysis():
