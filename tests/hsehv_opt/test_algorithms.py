@@ -79,3 +79,36 @@ def test_three_objectives(table2_surrogate, space):
     p = DesignProblem(space, table2_surrogate.predict, use_d3=True)
     res = run_moga(p, GASettings(generations=20, population=30))
     assert res.F.shape[1] == 3
+
+
+def test_array_engine_matches_pymoo_quality(problem, space):
+    from hsehv_opt.indicators import dense_reference_front, generational_distance
+
+    _, Fr = dense_reference_front(problem.objectives, problem.constraints, space, (201, 21, 11),
+                                  densify_rounds=1)
+    ref = reference_point(Fr)
+    hr = hypervolume(Fr, ref)
+    out = {}
+    for engine in ("arrays", "pymoo"):
+        res = run_moga(problem, GASettings(engine=engine, generations=60, population=40, seed=4))
+        out[engine] = (hypervolume(res.F, ref) / hr, generational_distance(res.F, Fr))
+        assert res.evaluations == 60 * 40
+    assert out["arrays"][0] > 0.995 and out["pymoo"][0] > 0.995
+    assert abs(out["arrays"][0] - out["pymoo"][0]) < 0.003
+    assert GASettings().resolved_engine == "arrays"
+    assert GASettings(algorithm="spea2").resolved_engine == "pymoo"
+    with pytest.raises(InvalidInputError, match="nsga2 only"):
+        GASettings(algorithm="spea2", engine="arrays").validate()
+
+
+def test_array_engine_seeded_and_constraint_aware(table2_surrogate):
+    from hsehv_opt.space import DesignSpace
+
+    # Bounds reaching below the full-load 2 Hz stiffness (~1.24e5 N/m): infeasible designs exist.
+    sp = DesignSpace((5e4, 500, 6.4), (5e5, 5000, 6.7))
+    p = DesignProblem(sp, table2_surrogate.predict)
+    a = run_moga(p, GASettings(engine="arrays", generations=40, population=30, seed=9))
+    b = run_moga(p, GASettings(engine="arrays", generations=40, population=30, seed=9))
+    np.testing.assert_array_equal(a.F, b.F)
+    assert np.all(p.constraints(a.X) <= 0)
+    assert a.X[:, 0].min() >= (4 * np.pi) ** 2 * 3135 / 4 * 0.999

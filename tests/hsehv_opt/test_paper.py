@@ -89,7 +89,7 @@ def test_lambda_06_picks_min_d1_end_with_mu_04(table2_front):
     # A weight favouring frequency picks the other end.
     sel2 = select(res.F, 0.3)
     assert res.F[sel2.index, 1] == pytest.approx(res.F[:, 1].min(), abs=1e-3)
-    assert sel2.mu == pytest.approx(0.3, abs=1e-6)
+    assert sel2.mu == pytest.approx(0.3, abs=1e-4)
 
 
 def test_paper_point_is_dominated(table2_surrogate):

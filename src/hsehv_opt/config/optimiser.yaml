@@ -26,6 +26,7 @@ optimiser:
     refine_samples: 10                  # samples added per refine iteration
     rbf_sigma: 0.0                      # Gaussian width on [0, 1]-scaled variables; 0: leave-one-out choice
     algorithm: nsga2                    # nsga2, spea2, smsemoa, moead
+    engine: auto                        # auto (arrays for nsga2), pymoo, arrays (nsga2 only)
     population: 100
     generations: 500
     crossover: 0.8

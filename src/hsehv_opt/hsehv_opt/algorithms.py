@@ -25,6 +25,10 @@ from pymoo.util.ref_dirs import get_reference_directions
 from hsehv_opt.errors import CancelledError, InvalidInputError
 
 ALGORITHMS = ("nsga2", "spea2", "smsemoa", "moead")
+#: "pymoo": pymoo's algorithm objects; "arrays": NSGA-II from pymoo's function-level operators on
+#: plain arrays (hsehv_opt.nsga2_arrays), several times faster, NSGA-II only; "auto": arrays for
+#: NSGA-II, pymoo for the others.
+ENGINES = ("auto", "pymoo", "arrays")
 MIN_POPULATION = 4
 
 
@@ -40,6 +44,14 @@ class GASettings:
     seed: int = 1
     sbx_eta: float = 15.0
     pm_eta: float = 20.0
+    engine: str = "auto"
+
+    @property
+    def resolved_engine(self) -> str:
+        """The engine actually used."""
+        if self.engine == "auto":
+            return "arrays" if self.algorithm == "nsga2" else "pymoo"
+        return self.engine
 
     def validate(self) -> "GASettings":
         if self.algorithm not in ALGORITHMS:
@@ -58,6 +70,10 @@ class GASettings:
             v = float(getattr(self, name))
             if not np.isfinite(v) or v <= 0.0:
                 raise InvalidInputError(f"{name} must be finite and > 0, got {v!r}")
+        if self.engine not in ENGINES:
+            raise InvalidInputError(f"unknown engine {self.engine!r}; choose one of {ENGINES}")
+        if self.engine == "arrays" and self.algorithm != "nsga2":
+            raise InvalidInputError("engine 'arrays' implements nsga2 only")
         if int(self.seed) != self.seed or self.seed < 0:
             raise InvalidInputError(f"seed must be an integer >= 0, got {self.seed!r}")
         return self
@@ -126,6 +142,8 @@ def run_moga(problem: Problem, settings: GASettings, *,
     otherwise it is the final population's optimum as pymoo reports it.
     """
     settings.validate()
+    if settings.resolved_engine == "arrays":
+        return _run_arrays(problem, settings, hypervolume, progress, cancel, record_every)
     t0 = time.perf_counter()
     algo = make_algorithm(settings, problem.n_obj)
     algo.setup(problem, termination=("n_gen", int(settings.generations)), seed=int(settings.seed),
@@ -188,8 +206,9 @@ def _merge_archive(arch_x: np.ndarray, arch_f: np.ndarray, pop) -> tuple[np.ndar
         return arch_x, arch_f
     X = np.vstack([arch_x, X])
     F = np.vstack([arch_f, F])
-    _, uniq = np.unique(F, axis=0, return_index=True)
-    X, F = X[uniq], F[uniq]
+    if F.shape[1] != 2:  # the 2-objective filter drops exact duplicates itself
+        _, uniq = np.unique(F, axis=0, return_index=True)
+        X, F = X[uniq], F[uniq]
     idx = nondominated(F)
     return X[idx], F[idx]
 
@@ -197,3 +216,45 @@ def _merge_archive(arch_x: np.ndarray, arch_f: np.ndarray, pop) -> tuple[np.ndar
 def _unscale(problem: Problem, F: np.ndarray) -> np.ndarray:
     fn = getattr(problem, "unscale", None)
     return fn(F) if fn is not None else F
+
+
+def _run_arrays(problem, settings, hypervolume, progress, cancel, record_every) -> MogaResult:
+    from hsehv_opt.nsga2_arrays import ArrayNSGA2
+
+    t0 = time.perf_counter()
+    algo = ArrayNSGA2(problem, settings.population, settings.crossover, settings.mutation,
+                      settings.sbx_eta, settings.pm_eta, settings.seed)
+    history: list[Progress] = []
+    arch_x = np.empty((0, problem.n_var))
+    arch_f = np.empty((0, problem.n_obj))
+    total = int(settings.generations)
+    for gen in range(1, total + 1):
+        algo.step()
+        ok = algo.cv <= 0.0
+        arch_x, arch_f = _merge_arrays(arch_x, arch_f, algo.X[ok], algo.F[ok])
+        if cancel is not None and cancel():
+            raise CancelledError(f"cancelled at generation {gen}")
+        hv = float("nan")
+        if hypervolume is not None and (gen % record_every == 0 or gen == total or gen == 1):
+            hv = float(hypervolume(_unscale(problem, arch_f))) if len(arch_f) else 0.0
+            history.append(Progress(gen, total, algo.n_eval, hv, time.perf_counter() - t0))
+        if progress is not None:
+            progress(Progress(gen, total, algo.n_eval, hv, time.perf_counter() - t0))
+    F = _unscale(problem, arch_f)
+    order = np.argsort(F[:, 0]) if len(F) else np.arange(0)
+    return MogaResult(arch_x[order], F[order], algo.n_eval, total, time.perf_counter() - t0,
+                      history, "nsga2")
+
+
+def _merge_arrays(arch_x, arch_f, X, F):
+    from hsehv_opt.indicators import nondominated
+
+    if len(X) == 0:
+        return arch_x, arch_f
+    X = np.vstack([arch_x, X])
+    F = np.vstack([arch_f, F])
+    if F.shape[1] != 2:
+        _, uniq = np.unique(F, axis=0, return_index=True)
+        X, F = X[uniq], F[uniq]
+    idx = nondominated(F)
+    return X[idx], F[idx]

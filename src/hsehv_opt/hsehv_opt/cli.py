@@ -44,8 +44,8 @@ def _config(args):
 
     cfg = load_config(args.config) if args.config else load_config()
     changes = {}
-    for key in ("algorithm", "seed", "generations", "population", "objective", "surrogate",
-                "weight"):
+    for key in ("algorithm", "engine", "seed", "generations", "population", "objective",
+                "surrogate", "weight"):
         v = getattr(args, key, None)
         if v is not None:
             changes[key] = v
@@ -92,7 +92,7 @@ def cmd_optimise(args) -> int:
     print(f"objective      {cfg.objective}: {res.objective_note}")
     print(f"surrogate      {s['kind']}, R^2 train {s['r2_train']:.4f}, test {s['r2_test']:.4f} "
           f"(max |error| {s['test_max_abs_error']:.4g} m/s^2, {s['n_train']} + {s['n_test']} samples)")
-    print(f"search         {cfg.algorithm}, {out['population']} x {out['generations']}, "
+    print(f"search         {cfg.algorithm} ({cfg.ga().resolved_engine}), {out['population']} x {out['generations']}, "
           f"{out['evaluations']} evaluations, front {out['front_size']} points")
     print(f"hypervolume    {out['hypervolume']:.6g} (reference {out['reference_point']}, "
           f"ratio to dense front {out['hv_ratio_to_reference']:.5f})")
@@ -229,6 +229,8 @@ def cmd_direct(args) -> int:
 def _common(p) -> None:
     p.add_argument("--config", help="YAML config (plain mapping or ROS params file)")
     p.add_argument("--algorithm", choices=("nsga2", "spea2", "smsemoa", "moead"))
+    p.add_argument("--engine", choices=("auto", "pymoo", "arrays"),
+                   help="auto: array NSGA-II for nsga2, pymoo objects otherwise")
     p.add_argument("--seed", type=int)
     p.add_argument("--generations", type=int)
     p.add_argument("--population", type=int)

@@ -51,6 +51,7 @@ class OptimiserConfig:
     refine_samples: int = 10
     rbf_sigma: float = 0.0  #: 0 means leave-one-out choice
     algorithm: str = "nsga2"
+    engine: str = "auto"
     population: int = 100
     generations: int = 500
     crossover: float = 0.8
@@ -75,7 +76,7 @@ class OptimiserConfig:
 
     def ga(self) -> GASettings:
         return GASettings(self.algorithm, self.population, self.generations, self.crossover,
-                          self.mutation, self.seed)
+                          self.mutation, self.seed, engine=self.engine)
 
     def sigma(self) -> float | str:
         return "loocv" if self.rbf_sigma == 0 else float(self.rbf_sigma)

@@ -121,6 +121,7 @@ class WorkflowResult:
             "gd": self.gd,
             "spacing": self.spacing,
             "algorithm": cfg.algorithm,
+            "engine": cfg.ga().resolved_engine,
             "seed": cfg.seed,
             "population": cfg.population,
             "generations": int(self.moga.generations),

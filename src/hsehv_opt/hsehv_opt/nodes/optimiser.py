@@ -65,6 +65,7 @@ PARAMETERS = {
     "refine_samples": ("samples added per refine iteration", "1", 1, 100000),
     "rbf_sigma": ("Gaussian RBF width on [0, 1]-scaled variables, 0 = leave-one-out", "1", 0.0, 10.0),
     "algorithm": ("nsga2, spea2, smsemoa or moead", "", None, None),
+    "engine": ("auto (array NSGA-II for nsga2), pymoo or arrays", "", None, None),
     "population": ("population size", "1", 4, 100000),
     "generations": ("generations", "1", 1, 1000000),
     "crossover": ("SBX crossover probability", "1", 0.0, 1.0),
