@@ -92,22 +92,29 @@ def start_node(ros_env_for, tmp_path):
 
 @pytest.fixture
 def rclpy_node(ros_domain):
-    """An rclpy node in this process (on the private domain) and a spin helper."""
+    """An rclpy node in this process (private domain), spun by a background executor thread.
+
+    ``node.spin_until(predicate, timeout)`` waits until the predicate holds (callbacks keep running).
+    """
     rclpy = pytest.importorskip('rclpy')
+    import threading
+
+    from rclpy.executors import SingleThreadedExecutor
+
     context = rclpy.context.Context()
     rclpy.init(context=context)
     node = rclpy.create_node(f'hsehv_test_{os.getpid()}', context=context)
-    from rclpy.executors import SingleThreadedExecutor
-
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
 
     def spin_until(predicate, timeout: float) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if predicate():
                 return True
-            executor.spin_once(timeout_sec=0.05)
+            time.sleep(0.02)
         return predicate()
 
     node.spin_until = spin_until
@@ -115,3 +122,4 @@ def rclpy_node(ros_domain):
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=context)
+    thread.join(5.0)
