@@ -17,7 +17,7 @@ from hsehv_opt.problem import DesignProblem
 from hsehv_opt.selection import select
 
 #: Grid of the true model's reference front (each point one simulator evaluation).
-TRUE_REFERENCE_GRID = (61, 19, 7)
+TRUE_REFERENCE_GRID = (121, 31, 11)
 
 
 @dataclass
@@ -46,10 +46,10 @@ def true_problem(cfg: OptimiserConfig, model: TrueModel) -> DesignProblem:
 
 
 def true_reference(cfg: OptimiserConfig, grid=TRUE_REFERENCE_GRID):
-    """Dense reference front of the true model (grid + one densify round, batch evaluations)."""
+    """Dense reference front of the true model (grid + two densify rounds, batch evaluations)."""
     model = TrueModel(cfg.space(), cfg.objective, cfg.simulation())
     p = true_problem(cfg, model)
-    X, F = dense_reference_front(p.objectives, p.constraints, cfg.space(), grid, densify_rounds=1,
+    X, F = dense_reference_front(p.objectives, p.constraints, cfg.space(), grid, densify_rounds=2,
                                  densify_points=4)
     return X, F, model.evaluations
 

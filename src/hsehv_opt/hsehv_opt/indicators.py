@@ -88,9 +88,8 @@ def spacing(F: np.ndarray) -> float:
     F = np.asarray(F, float)
     if len(F) < 2:
         return float("nan")
-    d = np.abs(F[:, None, :] - F[None, :, :]).sum(axis=-1)
-    np.fill_diagonal(d, np.inf)
-    nn = d.min(axis=1)
+    d, _ = cKDTree(F).query(F, k=2, p=1)  # column 0 is the point itself
+    nn = d[:, 1]
     return float(np.sqrt(np.sum((nn - nn.mean()) ** 2) / (len(F) - 1)))
 
 
