@@ -27,7 +27,7 @@ def optimiser(start_node, rclpy_node):
         "cancel": node.create_client(Trigger, "/optimiser/cancel"),
     }
     progress: list = []
-    node.create_subscription(OptimiseProgress, "/optimiser/progress", progress.append, 100)
+    node.create_subscription(OptimiseProgress, "/optimiser/progress", progress.append, 1000)
     ok = node.spin_until(lambda: all(c.service_is_ready() for c in clients.values()), 20.0)
     assert ok, f"services did not appear; node output:\n{proc.output()}"
     node.progress = progress

@@ -118,7 +118,7 @@ class OptimiserNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._config()  # fail early on bad parameters
         group = ReentrantCallbackGroup()
-        self._progress_pub = self.create_publisher(OptimiseProgress, "~/progress", 10)
+        self._progress_pub = self.create_publisher(OptimiseProgress, "~/progress", 1000)
         self.create_service(Optimise, "~/optimise", self._on_optimise, callback_group=group)
         self.create_service(Evaluate, "~/evaluate", self._on_evaluate, callback_group=group)
         self.create_service(Trigger, "~/cancel", self._on_cancel, callback_group=group)
