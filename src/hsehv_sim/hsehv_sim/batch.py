@@ -187,7 +187,7 @@ class SineResponse:
 
 def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_right=0.0,
                   wavelength=5.0, duration=10.0, dt=1.0e-3, start='rest', point=0.0) -> SineResponse:
-    """Integrate one design step by step: ``z[n+1] = zp(t[n+1]) + T (z[n] - zp(t[n]))``."""
+    """Whole time history of one design by precise integration with the exact particular solution."""
     car.validate()
     check_case(speed, wavelength, duration, dt)
     system, _ = sine_system(car.k, car.c, car.l1, car.l2, m=car.m, J=car.J, load=car.load,
@@ -197,11 +197,21 @@ def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_
     t = np.arange(n) * dt
     zc = system.zp[0]
     zp = np.imag(zc[None, :] * np.exp(1j * system.omega * t)[:, None])
+    # z[n] = zp(t[n]) + T^n (z[0] - zp(0)): the recurrence z[n+1] = zp[n+1] + T (z[n] - zp[n]),
+    # evaluated a block at a time with the powers T^0..T^(b-1) of the precise transition matrix.
     t_matrix = transition_matrix(system.h[0], dt)
+    block = min(BLOCK, n)
+    powers = np.empty((block, 4, 4))
+    power = np.eye(4)
+    for j in range(block):
+        powers[j] = power
+        power = power @ t_matrix
+    free = _initial_offset(system, start)[0]
     state = np.empty((n, 4))
-    state[0] = zp[0] + _initial_offset(system, start)[0]
-    for i in range(n - 1):
-        state[i + 1] = zp[i + 1] + t_matrix @ (state[i] - zp[i])
+    for first in range(0, n, block):
+        b = min(block, n - first)
+        state[first:first + b] = zp[first:first + b] + powers[:b] @ free
+        free = power @ free
     # Accelerations from the equation of motion: z' = H z + r, r the sinusoidal load.
     rp = np.imag((1j * system.omega * zc - system.h[0] @ zc)[None, :] * np.exp(1j * system.omega * t)[:, None])
     deriv = state @ system.h[0].T + rp
