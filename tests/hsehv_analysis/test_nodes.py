@@ -99,9 +99,10 @@ def test_analyser_live_and_service(node_ctx, ros_env, tmp_path: Path) -> None:
     )
     got: list[RideQuality] = []
     node.create_subscription(RideQuality, 'ride_quality', got.append, 10)
-    from rclpy.qos import qos_profile_sensor_data
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    pub = node.create_publisher(Imu, 'car/imu', qos_profile_sensor_data)
+    reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(Imu, 'car/imu', reliable)
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 20), 'analyser did not subscribe'
         time.sleep(0.5)
@@ -113,9 +114,8 @@ def test_analyser_live_and_service(node_ctx, ros_env, tmp_path: Path) -> None:
             m.header.stamp = Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
             m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = rec.x[k], rec.y[k], rec.z[k]
             pub.publish(m)
-            if k % 16 == 0:  # best-effort sensor QoS: pace the publisher so that nothing is dropped
+            if k % 256 == 0:
                 ex.spin_once(timeout_sec=0.0)
-                time.sleep(0.004)
         bad = Imu()
         bad.linear_acceleration.z = float('nan')
         pub.publish(bad)

@@ -19,18 +19,19 @@ order; both are skipped, logged, and reported in the warnings of the next result
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections import deque
 
 import numpy as np
 import rclpy
 from geometry_msgs.msg import AccelStamped
-from hsehv_msgs.msg import AxisVibration, RideQuality
+from hsehv_msgs.msg import AxisVibration, CarState, RideQuality
 from hsehv_msgs.srv import AnalyseBag
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
@@ -88,7 +89,11 @@ class Analyser(Node):
         super().__init__('analyser')
         p = self.declare_parameter
         p('topic', 'car/imu', ParameterDescriptor(description='acceleration topic'))
-        p('type', 'imu', ParameterDescriptor(description='imu (sensor_msgs/Imu) or accel (geometry_msgs/AccelStamped)'))
+        p('type', 'imu', ParameterDescriptor(description='imu (sensor_msgs/Imu), accel (geometry_msgs/AccelStamped) '
+                                                         'or car_state (hsehv_msgs/CarState blocks of the simulator)'))
+        p('reliability', 'reliable', ParameterDescriptor(
+            description='QoS of the acceleration subscription: reliable (keep-last 10000; loses nothing from a '
+                        'reliable publisher) or best_effort (needed for best-effort sensor drivers)'))
         p('sound_topic', '', ParameterDescriptor(description='std_msgs/Float64 sound level [dB(A)]; empty: none'))
         p('sample_rate', 0.0, _fp('nominal sample rate [Hz]; 0: estimate from stamps', 0.0, 100000.0))
         p('boundary_mode', 'velocity_plateau', ParameterDescriptor(description='velocity_plateau, jerk or distance'))
@@ -110,8 +115,19 @@ class Analyser(Node):
             segmenter=SegmenterOptions(still_s=float(g('still_time').value)),
             limits=str(g('limit_preset').value) or None,
         )
-        msg_type = AccelStamped if str(g('type').value) == 'accel' else Imu
-        self.create_subscription(msg_type, self.topic, self.on_accel, qos_profile_sensor_data)
+        kind = str(g('type').value)
+        if kind not in ('imu', 'accel', 'car_state'):
+            raise ValueError(f"type must be imu, accel or car_state, got {kind!r}")
+        reliability = str(g('reliability').value)
+        if reliability not in ('reliable', 'best_effort'):
+            raise ValueError(f"reliability must be reliable or best_effort, got {reliability!r}")
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                         reliability=ReliabilityPolicy.RELIABLE if reliability == 'reliable'
+                         else ReliabilityPolicy.BEST_EFFORT)
+        if kind == 'car_state':
+            self.create_subscription(CarState, self.topic, self.on_car_state, qos)
+        else:
+            self.create_subscription(AccelStamped if kind == 'accel' else Imu, self.topic, self.on_accel, qos)
         self.has_sound = bool(str(g('sound_topic').value))
         if self.has_sound:
             self.create_subscription(Float64, str(g('sound_topic').value), self.on_sound, 10)
@@ -158,6 +174,27 @@ class Analyser(Node):
         self.last_wall = time.monotonic()
         x, y, z = (sign * src[i] for i, sign in self.axes)
         self.pending.append((stamp, x, y, z, self.level))
+
+    def on_car_state(self, msg: CarState) -> None:
+        """Queue a block of simulator samples: floor acceleration as y, vertical acceleration as z."""
+        n = len(msg.trip_time)
+        y = np.asarray(msg.floor_acceleration, dtype=float)
+        z = np.asarray(msg.car_acceleration, dtype=float)
+        if n == 0 or y.size != n or z.size != n or not (np.all(np.isfinite(y)) and np.all(np.isfinite(z))):
+            self.malformed += 1
+            self.get_logger().warning(f'malformed CarState block, {self.malformed} so far', throttle_duration_sec=5.0)
+            return
+        t0 = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamps = t0 + np.arange(n) * msg.dt
+        if stamps[0] <= self.last_stamp:
+            self.out_of_order += 1
+            self.get_logger().warning(f'out-of-order block, {self.out_of_order} so far', throttle_duration_sec=5.0)
+            return
+        self.last_stamp = float(stamps[-1])
+        self.last_wall = time.monotonic()
+        src = (np.zeros(n), y, z)
+        x, yy, zz = (sign * src[i] for i, sign in self.axes)
+        self.pending.extend(zip(stamps, x, yy, zz, np.full(n, self.level)))
 
     def _start(self, data: np.ndarray) -> bool:
         if self.segmenter is not None:
@@ -245,7 +282,12 @@ class Analyser(Node):
 def main(args: list[str] | None = None) -> None:
     """Spin the analyser."""
     rclpy.init(args=args)
-    node = Analyser()
+    try:
+        node = Analyser()
+    except (ValueError, AnalysisError) as err:
+        print(f'analyser: invalid parameter: {err}', file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

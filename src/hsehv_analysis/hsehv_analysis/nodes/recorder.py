@@ -17,7 +17,7 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import UInt64
@@ -39,6 +39,12 @@ class Recorder(Node):
         self.declare_parameter('topics', ['car/imu'], ParameterDescriptor(description='topics to record'))
         self.declare_parameter('output', '', ParameterDescriptor(description='bag folder; empty: recording_<time>'))
         self.declare_parameter('storage', 'mcap', ParameterDescriptor(description='mcap or sqlite3'))
+        self.declare_parameter('reliability', 'reliable', ParameterDescriptor(
+            description='QoS of the subscriptions: reliable (keep-last 10000) or best_effort'))
+        rel = str(self.get_parameter('reliability').value)
+        self.qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                              reliability=ReliabilityPolicy.BEST_EFFORT if rel == 'best_effort'
+                              else ReliabilityPolicy.RELIABLE)
         self.topics = [str(t) for t in self.get_parameter('topics').value]
         out = str(self.get_parameter('output').value) or time.strftime('recording_%Y%m%d_%H%M%S')
         storage = str(self.get_parameter('storage').value)
@@ -65,7 +71,7 @@ class Recorder(Node):
             conn = self.writer.add_connection(full, typename, typestore=typestore())
             self.conns[full] = conn
             sub = self.create_subscription(
-                _import_type(typename), full, lambda raw, c=conn: self.on_message(c, raw), qos_profile_sensor_data, raw=True,
+                _import_type(typename), full, lambda raw, c=conn: self.on_message(c, raw), self.qos, raw=True,
             )
             self.subs.append(sub)
             self.get_logger().info(f'subscribed {full} [{typename}]')
