@@ -9,8 +9,10 @@
   against a dense reference front of the true model, and the distance of the surrogate optimum.
 * table5: per algorithm, HV (ratio), GD, spacing, evaluations and wall time averaged over seeds.
 
-Usage: python bench/opt.py [--quick]   (--quick: 2 seeds, 100 generations in table5, no pymoo
-end-to-end repeat)
+Usage: python bench/opt.py [--quick] [--seeds N]
+(--quick: 2 seeds, 100 generations in table5, one end-to-end run, no pymoo-engine repeat; about
+1 minute. The full run takes about 25 minutes on 2 cores, 15 of them MOEA/D, whose pymoo
+implementation evaluates one offspring at a time.)
 """
 
 from __future__ import annotations
@@ -58,6 +60,7 @@ def clean(obj):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds per algorithm in table5")
     args = ap.parse_args()
     out: dict = {"quick": args.quick}
     cfg = OptimiserConfig()
@@ -103,7 +106,7 @@ def main() -> int:
                             "d2": direct.chosen_F[1]}
     out["surrogate_vs_direct"] = surrogate_vs_direct(res, direct)
 
-    seeds = range(1, 3 if args.quick else 11)
+    seeds = range(1, 1 + (args.seeds or (2 if args.quick else 10)))
     gens = 100 if args.quick else 500
     log(f"table 5: {len(seeds)} seeds x {gens} generations")
     problem = DesignProblem(cfg.space(), res.surrogate.predict)
