@@ -379,9 +379,10 @@ class BagSource:
         if self.stamp == 'log':
             stamps = log_ns
         else:
-            zero = stamps == 0
-            if zero.any():
-                stamps = np.where(zero, log_ns, stamps)
+            # Header stamps never filled in (all zero): use the log times. A single zero stamp among
+            # others is a valid simulated time 0 (the hsehv simulator starts its clock there).
+            if np.all(stamps == 0):
+                stamps = log_ns
         if stamps.size == 0:
             return None, last_ns, origin
         # Out-of-order stamps: count and drop samples that go back in time.

@@ -1,0 +1,1 @@
+"""hsehv_bringup: the hsehv graph (launch file, process group) and the end-to-end study."""
