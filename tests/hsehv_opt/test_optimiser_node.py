@@ -19,7 +19,7 @@ def optimiser(start_node, rclpy_node):
     from hsehv_msgs.srv import Evaluate, Optimise
     from std_srvs.srv import Trigger
 
-    proc = start_node("hsehv_opt", "optimiser")
+    proc = start_node("hsehv_opt", "optimiser", "--ros-args", "-p", "max_pareto:=50")
     node = rclpy_node
     clients = {
         "optimise": node.create_client(Optimise, "/optimiser/optimise"),
@@ -62,7 +62,9 @@ def test_optimise_evaluate_during_run_concurrent_refused_and_cancel(optimiser):
     assert 2e5 <= res.chosen.k <= 5e5 and 6.4 <= res.chosen.shoe_distance <= 6.7
     assert res.chosen.d2 == pytest.approx(-math.sqrt(4 * res.chosen.k / 1535.0) / (2 * math.pi))
     assert abs(res.chosen_d1_verified - res.chosen.d1) < 0.05
-    assert res.r2_test > 0.9 and len(res.pareto) > 5 and len(res.coefficients) == 10
+    assert res.r2_test > 0.9 and 5 < len(res.pareto) <= 50 and len(res.coefficients) == 10
+    ks = [d.k for d in res.pareto]
+    assert min(ks) <= res.chosen.k <= max(ks)
     assert res.coefficient_names[0] == "k^2" and len(res.reference_point) == 2
     assert res.evaluations == 30 * 20 and res.true_evaluations >= 40 and res.hypervolume > 0
     assert node.spin_until(lambda: any(p.phase == "done" for p in node.progress), 5.0)

@@ -34,3 +34,4 @@ optimiser:
     seed: 1
     weight: 0.6                         # lambda of eq 36
     verify_loads: [0.0, 400.0, 800.0, 1200.0, 1600.0]
+    max_pareto: 0                       # node only: most Pareto designs in a response, 0 = all

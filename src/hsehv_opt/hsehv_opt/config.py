@@ -125,6 +125,8 @@ class OptimiserConfig:
 
 
 _TUPLE_FIELDS = {"lower", "upper", "verify_loads", "reference_grid"}
+#: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
+NODE_ONLY_KEYS = frozenset({"max_pareto"})
 
 
 def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:
@@ -190,4 +192,5 @@ def load_config(path: str | Path | None = None, base: OptimiserConfig | None = N
         (only,) = data.values()
         if isinstance(only, dict) and "ros__parameters" in only:
             data = only["ros__parameters"] or {}
+    data = {k: v for k, v in data.items() if k not in NODE_ONLY_KEYS}
     return from_mapping(data, base)

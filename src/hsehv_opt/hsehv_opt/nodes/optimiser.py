@@ -74,6 +74,8 @@ PARAMETERS = {
     "weight": ("lambda of the min-max selection (eq 36)", "1", 0.0, 1.0),
     "verify_loads": ("loads of the verification sweep", "kg", None, None),
 }
+#: Node-only parameter: most Pareto designs returned (evenly thinned along d1); 0 = all.
+MAX_PARETO = ("max_pareto", 0, "most Pareto designs in the optimise response, 0 = all [1]")
 
 
 def _descriptor(name: str, default) -> ParameterDescriptor:
@@ -115,6 +117,9 @@ class OptimiserNode(Node):
             if isinstance(value, tuple):
                 value = [float(v) for v in value]
             self.declare_parameter(name, value, _descriptor(name, value))
+        self.declare_parameter(MAX_PARETO[0], MAX_PARETO[1], ParameterDescriptor(
+            description=MAX_PARETO[2],
+            integer_range=[IntegerRange(from_value=0, to_value=10 ** 7, step=0)]))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._config()  # fail early on bad parameters
         group = ReentrantCallbackGroup()
@@ -244,7 +249,11 @@ class OptimiserNode(Node):
         resp.chosen = _design(res.chosen_x, res.chosen_F, f2c[0])
         resp.chosen_d1_verified = float(res.chosen_d1_verified)
         resp.chosen_mu = float(res.chosen_mu)
-        resp.pareto = [_design(x, F, f) for x, F, f in zip(res.front_X, res.front_F, f2)]
+        idx = np.arange(len(res.front_X))
+        limit = int(self.get_parameter(MAX_PARETO[0]).value)
+        if 0 < limit < len(idx):
+            idx = np.unique(np.round(np.linspace(0, len(idx) - 1, limit)).astype(int))
+        resp.pareto = [_design(res.front_X[i], res.front_F[i], f2[i]) for i in idx]
         resp.r2_train = float(res.r2_train)
         resp.r2_test = float(res.r2_test)
         resp.coefficient_names = list(TERM_NAMES)
