@@ -25,6 +25,7 @@ FloatArray = npt.NDArray[np.float64]
 MIN_RATE_HZ = 256.0
 MIN_N = 20
 CLIP_RUN = 4
+CLIP_PLATEAU_S = 0.2
 
 
 @dataclass
@@ -128,13 +129,18 @@ def _fix_nonfinite(data: FloatArray, name: str, warnings: list[str]) -> FloatArr
     return out
 
 
-def _clipping(data: FloatArray, name: str, warnings: list[str]) -> None:
+def _clipping(data: FloatArray, name: str, fs: float, warnings: list[str]) -> None:
+    """Flag runs of identical samples at the extremes: a clipped vibration signal sits there for a
+    few ms per cycle. Runs longer than CLIP_PLATEAU_S are a plateau of the motion (the constant
+    acceleration of a noise-free simulated trip), not clipping."""
     for level in (data.max(), data.min()):
         if level == 0:
             continue
         at = np.concatenate([[False], data == level, [False]])
         edges = np.flatnonzero(at[1:] != at[:-1])
-        longest = int(np.max(edges[1::2] - edges[::2])) if edges.size else 0
+        runs = edges[1::2] - edges[::2]
+        runs = runs[runs < CLIP_PLATEAU_S * fs]
+        longest = int(np.max(runs)) if runs.size else 0
         if longest >= CLIP_RUN:
             warnings.append(f'possible clipping on {name}: {longest} consecutive samples at {level:.4g} m/s^2')
             return
@@ -183,7 +189,7 @@ def prepare(rec: Recording, warnings: list[str]) -> Recording:
     if fs < MIN_RATE_HZ - 1e-6:
         warnings.append(f'sample rate {fs:.4g} Hz below {MIN_RATE_HZ:.0f} Hz: weighting not ISO 8041 compliant')
     for k in ('x', 'y', 'z'):
-        _clipping(cols[k], k, warnings)
+        _clipping(cols[k], k, fs, warnings)
     return Recording(
         times=t, x=cols['x'], y=cols['y'], z=cols['z'], sound=cols.get('sound'),
         source=rec.source, sample_rate=fs, origin=rec.origin,

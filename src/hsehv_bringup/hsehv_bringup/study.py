@@ -138,7 +138,7 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
     rec = graph.start('hsehv_analysis', 'recorder', topics=['car/imu', 'car/state'], output=str(bag),
                       storage='mcap')
     node = client.node
-    client.wait_for(lambda: node.count_subscribers('/car/imu') >= 2 and node.count_subscribers('/car/state') >= 2,
+    client.wait_for(lambda: node.count_subscribers('/car/imu') >= 1 and node.count_subscribers('/car/state') >= 3,
                     30.0, 'the analyser and the recorder to subscribe to car/imu and car/state')
     time.sleep(1.0)  # let both ends of every new pair match before the first sample
     seen, client.recorded = len(client.ride_quality), 0
@@ -225,8 +225,10 @@ def study(out: Path, settings: dict) -> dict:
                            profile__wavelength=float(trip['wavelength']))
         graph.start('hsehv_sim', 'simulator', config_file('hsehv_sim', 'simulator.yaml'))
         graph.start('hsehv_sim', 'rail_profile', config_file('hsehv_sim', 'rail_profile.yaml'), **rail_params)
+        # The live analyser takes the simulator's CarState blocks (100 messages per simulated second
+        # instead of 1000 Imu messages), so it keeps up faster than real time; the bags hold car/imu.
         graph.start('hsehv_analysis', 'analyser', config_file('hsehv_analysis', 'analyser.yaml'),
-                    sample_rate=float(trip['sample_rate']))
+                    sample_rate=float(trip['sample_rate']), topic='car/state', type='car_state')
         graph.start('hsehv_opt', 'optimiser', config_file('hsehv_opt', 'optimiser.yaml'),
                     objective=settings['optimise']['objective'], amplitude=float(trip['amplitude_left']),
                     speed=float(trip['speed']), wavelength=float(trip['wavelength']))
