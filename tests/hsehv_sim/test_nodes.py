@@ -96,7 +96,7 @@ def test_imu_stream_rate_gaps_and_values_match_library(start_node, rclpy_node):
     # y equals the library run on the very samples the node received, and the library's own trip
     blocks, u, ud = listener.trip(1)
     assert u.shape == (n, 4)
-    lib = simulate_sampled(KLK2, u, ud, 1e-3)
+    lib = simulate_sampled(KLK2, u, ud, 1e-3, start='equilibrium')
     np.testing.assert_allclose(imu[:, 2], lib.point_acceleration, rtol=0, atol=1e-12)
     whole = simulate_trip(KLK2, rail=RAIL, motion=MOTION, dt=1e-3)
     np.testing.assert_allclose(imu[:, 2], whole.floor_acceleration, rtol=0, atol=1e-12)
@@ -124,14 +124,14 @@ def test_design_change_applies_from_next_trip_and_bad_values_are_refused(start_n
     assert rclpy_node.spin_until(lambda: len(listener.imu) >= n, 60.0)
     # trip 1 used the old design although k changed mid-trip
     _, u1, ud1 = listener.trip(1)
-    np.testing.assert_allclose(np.array(listener.imu)[:n, 2], simulate_sampled(KLK2, u1, ud1, 1e-3).point_acceleration,
+    np.testing.assert_allclose(np.array(listener.imu)[:n, 2], simulate_sampled(KLK2, u1, ud1, 1e-3, start='equilibrium').point_acceleration,
                                atol=1e-12)
     ok = call(rclpy_node, start, Trigger.Request())
     assert ok.success, ok.message
     assert rclpy_node.spin_until(lambda: len(listener.imu) >= 2 * n, 60.0), sim.output()
     _, u2, ud2 = listener.trip(2)
     new = CarParameters(**(KLK2.as_dict() | {'k': 2.5e5}))
-    np.testing.assert_allclose(np.array(listener.imu)[n:2 * n, 2], simulate_sampled(new, u2, ud2, 1e-3).point_acceleration,
+    np.testing.assert_allclose(np.array(listener.imu)[n:2 * n, 2], simulate_sampled(new, u2, ud2, 1e-3, start='equilibrium').point_acceleration,
                                atol=1e-12)
     assert sim.proc.poll() is None and rail.proc.poll() is None
 

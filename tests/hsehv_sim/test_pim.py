@@ -110,3 +110,14 @@ def test_streaming_gap_bridges_with_one_long_step():
     after = gap.push(r[203:], skipped=3)[0]
     assert np.abs(after - full[203:]).max() < 1e-3 * np.abs(full).max()
     assert gap.steps == 399
+
+
+def test_equilibrium_start_keeps_a_parked_car_still():
+    # shoes displaced by a constant rail deviation, car at rest: no motion from equilibrium, ringing from y = 0
+    u = np.tile([1e-3, -5e-4, 2e-4, 0.0], (15000, 1))
+    still = simulate_sampled(KLK2, u, np.zeros_like(u), 1e-3, start='equilibrium')
+    assert np.abs(still.acceleration).max() < 1e-12
+    assert np.abs(still.state[:, 2:]).max() < 1e-15
+    ringing = simulate_sampled(KLK2, u, np.zeros_like(u), 1e-3, start='rest')
+    assert np.abs(ringing.acceleration[:, 0]).max() > 1e-2
+    np.testing.assert_allclose(ringing.state[-1], still.state[0], atol=1e-9)

@@ -10,3 +10,4 @@ simulator:
     load: 0.0            # passenger load [kg]
     floor_point: 0.0     # height above the mass centre where the Imu acceleration is taken [m]
     frame_id: car_floor  # frame of the published Imu
+    initial_state: equilibrium  # each trip starts in static equilibrium on the shoes (or: rest)

@@ -80,12 +80,18 @@ class StreamingIntegrator:
     """Precise integration of one design under a sampled load, block by block.
 
     Feed the loads of consecutive samples with :meth:`push`; the very first sample only sets the
-    load at the initial time (the state there is ``z0``, rest by default). The state is kept between
-    calls, so a stream cut into blocks gives exactly the same result as one call with all samples.
+    load at the initial time. The state there is ``z0`` (rest by default) or, with
+    ``start='equilibrium'``, the static equilibrium under that first load, ``z = -H^-1 r[0]``: a car
+    standing at a landing rests on its displaced shoes instead of being released from y = 0. The
+    state is kept between calls, so a stream cut into blocks gives exactly the same result as one
+    call with all samples.
     """
 
     def __init__(self, h: np.ndarray, dt: float, z0: np.ndarray | None = None,
-                 doublings: int = DEFAULT_DOUBLINGS):
+                 doublings: int = DEFAULT_DOUBLINGS, start: str = 'rest'):
+        if start not in ('rest', 'equilibrium'):
+            raise ValueError(f"start must be 'rest' or 'equilibrium', got {start!r}")
+        self.start = start
         self.doublings = doublings
         self.stepper = LinearLoadStepper(h, dt, doublings)
         n = self.stepper.h.shape[-1]
@@ -105,6 +111,8 @@ class StreamingIntegrator:
         states = np.empty((m, st.h.shape[-1]))
         first = 0
         if self.r is None:
+            if self.start == 'equilibrium':
+                self.z = -st.h_inv @ r[0]
             states[0] = self.z
             first = 1
         elif skipped > 0:

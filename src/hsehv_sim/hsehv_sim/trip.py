@@ -43,8 +43,9 @@ class SampledResponse:
 
 
 def simulate_sampled(car: CarParameters, u: np.ndarray, u_dot: np.ndarray, dt: float,
-                     point: float = 0.0, z0: np.ndarray | None = None) -> SampledResponse:
-    """Integrate from rest (or ``z0``) under shoe excitation sampled every ``dt`` seconds."""
+                     point: float = 0.0, z0: np.ndarray | None = None, start: str = 'rest') -> SampledResponse:
+    """Integrate under shoe excitation sampled every ``dt`` seconds, from rest (or ``z0``) or, with
+    ``start='equilibrium'``, from the static equilibrium under the first sample."""
     u = np.asarray(u, dtype=float)
     u_dot = np.asarray(u_dot, dtype=float)
     if u.ndim != 2 or u.shape[1] != 4 or u_dot.shape != u.shape:
@@ -54,7 +55,7 @@ def simulate_sampled(car: CarParameters, u: np.ndarray, u_dot: np.ndarray, dt: f
     if not np.isfinite(dt) or dt <= 0.0:
         raise InvalidParameterError(f'dt must be > 0, got {dt!r}')
     system = CarSystem(car)
-    integrator = StreamingIntegrator(system.h, dt, z0=z0)
+    integrator = StreamingIntegrator(system.h, dt, z0=z0, start=start)
     state, deriv = integrator.push(system.load(u, u_dot))
     return SampledResponse(state=state, acceleration=deriv[:, 2:],
                            point_acceleration=deriv[:, 2:] @ point_row(point))
@@ -102,9 +103,10 @@ def trip_excitation(car: CarParameters, rail: RailProfile, motion, dt: float,
 
 
 def simulate_trip(car: CarParameters, *, rail: RailProfile, motion: ConstantSpeed | JerkLimitedTrip,
-                  dt: float = 1.0e-3, point: float = 0.0) -> TripResult:
-    """Simulate a whole trip from rest: shoes read the rail at their own heights as the car moves."""
+                  dt: float = 1.0e-3, point: float = 0.0, start: str = 'equilibrium') -> TripResult:
+    """Simulate a whole trip: shoes read the rail at their own heights as the car moves. The car
+    starts in static equilibrium on its shoes (``start='equilibrium'``) or at y = theta = 0 ('rest')."""
     t, height, speed, accel, u, u_dot = trip_excitation(car, rail, motion, dt)
-    response = simulate_sampled(car, u, u_dot, dt, point=point)
+    response = simulate_sampled(car, u, u_dot, dt, point=point, start=start)
     return TripResult(t=t, height=height, speed=speed, vertical_acceleration=accel,
                       displacement=u, velocity=u_dot, response=response, point=point)

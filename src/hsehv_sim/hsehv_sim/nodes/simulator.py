@@ -46,6 +46,8 @@ class SimulatorNode(Node):
         for name, (desc, unit, lo, hi) in DESIGN.items():
             declare(self, name, float(defaults[name]), desc, unit=unit, low=lo, high=hi)
         declare(self, 'frame_id', str(defaults['frame_id']), 'frame of the published Imu')
+        declare(self, 'initial_state', str(defaults['initial_state']),
+                'state at each trip start: equilibrium (static, on the shoes) or rest (y = theta = 0)')
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.imu_pub = self.create_publisher(Imu, 'car/imu', STREAM_QOS)
         self.state_pub = self.create_publisher(CarState, 'car/state', STREAM_QOS)
@@ -67,6 +69,8 @@ class SimulatorNode(Node):
     def _on_set_parameters(self, params):
         override = {}
         for p in params:
+            if p.name == 'initial_state' and p.value not in ('equilibrium', 'rest'):
+                return rejected(f"initial_state must be equilibrium or rest, got {p.value!r}")
             if p.name in DESIGN:
                 if not isinstance(p.value, (int, float)) or isinstance(p.value, bool) or not math.isfinite(p.value):
                     return rejected(f'{p.name} must be a finite number, got {p.value!r}')
@@ -80,7 +84,8 @@ class SimulatorNode(Node):
     def _start_trip(self, msg: ShoeExcitation) -> None:
         car = self._car()
         self.system = CarSystem(car)
-        self.integrator = StreamingIntegrator(self.system.h, msg.dt)
+        self.integrator = StreamingIntegrator(self.system.h, msg.dt,
+                                              start=str(self.get_parameter('initial_state').value))
         self.floor_point = float(self.get_parameter('floor_point').value)
         self.frame_id = str(self.get_parameter('frame_id').value)
         self.row = point_row(self.floor_point)
