@@ -123,3 +123,9 @@ def rclpy_node(ros_domain):
     node.destroy_node()
     rclpy.shutdown(context=context)
     thread.join(5.0)
+
+
+@pytest.fixture
+def executable():
+    """``executable(package, name)``: path of an installed node executable (ament index)."""
+    return installed_executable

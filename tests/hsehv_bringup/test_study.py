@@ -1,0 +1,68 @@
+"""The main job in a reduced form: the whole study over real node processes, checked by its outputs."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from hsehv_sim.frequencies import decoupled_frequencies
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+
+def _nodes_running(marker: str) -> list[str]:
+    out = subprocess.run(['ps', '-eo', 'pid,args'], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if marker in line and 'ps -eo' not in line]
+
+
+def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
+    study = executable('hsehv_bringup', 'study')
+    out = tmp_path / 'out'
+    env = dict(ros_env_for)
+    res = subprocess.run([str(study), '--out', str(out), '--generations', '60', '--time-scale', '4',
+                          '--travel', '40'], env=env, capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['processes_left'] == []
+    assert not _nodes_running(str(out)), 'a node process outlived the study'
+    # files exist and parse
+    for name in ('before', 'after'):
+        assert (out / 'bags' / name / 'metadata.yaml').is_file()
+        assert list((out / 'bags' / name).glob('*.mcap'))
+        for kind in ('live', 'bag'):
+            rq = json.loads((out / 'ride_quality' / f'{name}_{kind}.json').read_text())
+            assert all(math.isfinite(v) for v in (rq['y']['max_peak_to_peak'], rq['y']['a95_peak_to_peak'],
+                                                   rq['v_max'], rq['distance']))
+            assert 5.0 < rq['v_max'] <= 7.0 * 1.001  # a 40 m trip peaks below the rated 7 m/s
+    for fig in ('before_after.png', 'pareto_front.png', 'trip_before_000.png', 'trip_after_000.pdf'):
+        assert (out / 'figures' / fig).stat().st_size > 10_000
+    report = (out / 'report.md').read_text()
+    assert 'figures/pareto_front.png' in report and 'Table 4' in report
+    trips = summary['trips']
+    b, a = trips['before'], trips['after']
+    for row in (a, b):
+        assert all(math.isfinite(v) for v in row.values() if isinstance(v, float))
+        assert row['recorded_messages'] >= row['samples']
+    # the optimised design beats the initial one on d1 and on the recorded trip
+    assert a['d1_m_s2'] < b['d1_m_s2']
+    assert a['iso_max_pkpk_y_m_s2'] < b['iso_max_pkpk_y_m_s2']
+    # live and bag analyses agree
+    assert a['iso_max_pkpk_y_live_m_s2'] == pytest.approx(a['iso_max_pkpk_y_m_s2'], rel=1e-6)
+    # and satisfies the eq 21 frequency constraints at full load
+    f1, f2 = decoupled_frequencies(a['k_n_m'], a['L_m'] - 3.7, 3.7, 1535.0, 8090.0, load=1600.0)
+    assert f1 > 2.0 and f2 > 2.0
+    sweep = summary['load_sweep']
+    assert [r['load_kg'] for r in sweep] == [0.0, 400.0, 800.0, 1200.0, 1600.0]
+    assert np.all(np.diff([r['f1_decoupled_hz'] for r in sweep]) < 0)
+    assert summary['optimisation']['r2_test'] > 0.9
+    # the graph can run again right away in the same place
+    again = subprocess.run([str(study), '--out', str(out), '--generations', '10', '--time-scale', '5', '--travel', '20'],
+                           env=env, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert json.loads((out / 'summary.json').read_text())['processes_left'] == []
+    assert not _nodes_running(str(out))
