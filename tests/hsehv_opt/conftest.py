@@ -9,15 +9,13 @@ from hsehv_opt.paper import load_table2
 from hsehv_opt.space import DesignSpace
 from hsehv_opt.surrogate import Surrogate
 
-from pathlib import Path
 
-DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="session")
 def table2():
-    """Table 2 of the paper, from the test data copy."""
-    return load_table2(DATA / "table2.csv")
+    """Table 2 of the paper as printed."""
+    return load_table2()
 
 
 @pytest.fixture(scope="session")

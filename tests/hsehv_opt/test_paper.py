@@ -1,6 +1,5 @@
 """Table 2 of the paper: the fit gives back eq 31 (kN/m basis) except its misprinted x2 term."""
 
-from pathlib import Path
 import numpy as np
 import pytest
 
@@ -14,15 +13,17 @@ from hsehv_opt.selection import select
 from hsehv_opt.space import from_paper_units, to_paper_units
 from hsehv_opt.surrogate import quadratic_features
 
-DATA = Path(__file__).parent / "data"
 
 
-def test_packaged_table2_equals_test_copy(table2):
-    packaged = load_table2()
-    np.testing.assert_array_equal(packaged.x_paper, table2.x_paper)
-    np.testing.assert_array_equal(packaged.d1, table2.d1)
+def test_table2_csv_reader_round_trip(table2, tmp_path):
+    path = tmp_path / "table2.csv"
+    rows = np.column_stack([table2.x_paper, table2.d1, table2.d2, table2.d3])
+    path.write_text("x1_kN_m,x2_N_s_m,x3_m,d1_m_s2,d2_Hz,d3_Hz\n" + "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows))
+    again = load_table2(path)
+    np.testing.assert_array_equal(again.x_paper, table2.x_paper)
+    np.testing.assert_array_equal(again.d3, table2.d3)
     assert table2.x_paper.shape == (30, 3)
-    assert (DATA / "table2.csv").read_text().count("\n") == 31
+    assert table2.x_paper[6, 0] == 239.2 and table2.d3[6] == -5.92  # row 7 as printed (its d3 is a misprint)
 
 
 def test_fit_returns_eq31_except_x2(table2_surrogate):

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -43,12 +42,14 @@ class Table2:
 
 
 def load_table2(path: str | Path | None = None) -> Table2:
-    """Read Table 2 from ``path`` or the copy shipped in the package (hsehv_opt/data/table2.csv)."""
+    """Table 2 as printed (from :data:`hsehv_sim.paper.TABLE2`), or read from a CSV ``path`` with the
+    columns x1_kN_m, x2_N_s_m, x3_m, d1_m_s2, d2_Hz, d3_Hz."""
     if path is None:
-        text = resources.files("hsehv_opt").joinpath("data/table2.csv").read_text()
-    else:
-        text = Path(path).read_text()
-    rows = list(csv.DictReader(text.splitlines()))
+        from hsehv_sim.paper import TABLE2
+
+        arr = np.array(TABLE2, dtype=float)
+        return Table2(arr[:, :3], arr[:, 3], arr[:, 4], arr[:, 5])
+    rows = list(csv.DictReader(Path(path).read_text().splitlines()))
     arr = np.array([[float(r["x1_kN_m"]), float(r["x2_N_s_m"]), float(r["x3_m"]),
                      float(r["d1_m_s2"]), float(r["d2_Hz"]), float(r["d3_Hz"])] for r in rows])
     return Table2(arr[:, :3], arr[:, 3], arr[:, 4], arr[:, 5])

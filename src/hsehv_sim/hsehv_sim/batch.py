@@ -16,7 +16,7 @@ import numpy as np
 
 from .car import CarParameters
 from .errors import InvalidParameterError
-from .pim import sine_particular, transition_matrix
+from .pim import transition_matrix
 from .statespace import design_arrays, point_row, state_matrix_from
 
 BLOCK = 128

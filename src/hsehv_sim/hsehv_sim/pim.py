@@ -40,18 +40,6 @@ def transition_matrix(h: np.ndarray, dt: float, doublings: int = DEFAULT_DOUBLIN
     return np.eye(n) + expm_increment(h * dt, doublings)
 
 
-def sine_particular(h: np.ndarray, load: np.ndarray, omega: float) -> np.ndarray:
-    """Complex amplitude Z of the particular solution ``zp = Im(Z e^{i w t})`` for load ``Im(R e^{i w t})``."""
-    n = h.shape[-1]
-    system = 1j * omega * np.eye(n) - h
-    return np.linalg.solve(system, load[..., None])[..., 0]
-
-
-def step_sine(z: np.ndarray, t_matrix: np.ndarray, zp_now: np.ndarray, zp_next: np.ndarray) -> np.ndarray:
-    """One exact step under sinusoidal load (real particular states at t[n] and t[n+1])."""
-    return zp_next + np.einsum('...ij,...j->...i', t_matrix, z - zp_now)
-
-
 class LinearLoadStepper:
     """Precomputed matrices for steps with a load linear between samples."""
 
