@@ -239,8 +239,11 @@ class Analyser(Node):
             run.warnings.extend(notes)
             self.pub.publish(to_msg(run))
             self.runs += 1
+            times = seg.recording.times
+            expected = int(round((times[-1] - times[0]) * self.fs)) + 1 if len(times) else 0
             self.get_logger().info(
-                f'run {run.index}: y max pk-pk {run.vibration["y"].pp.max_pkpk:.4f} m/s^2, v_max {run.motion.v_max:.3f} m/s',
+                f'run {run.index}: y max pk-pk {run.vibration["y"].pp.max_pkpk:.4f} m/s^2, v_max {run.motion.v_max:.3f} m/s; '
+                f'{len(times)} samples received, {max(0, expected - len(times))} missing by their stamps',
             )
 
     def publish_live(self) -> None:
