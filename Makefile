@@ -11,7 +11,7 @@ test: setup
 	@bash scripts/test.sh -q
 
 bench: setup
-	@. scripts/env.sh && python bench/sim.py && python bench/analyse.py --quick && python bench/opt.py --quick
+	@. scripts/env.sh && python bench/sim.py --quick && python bench/analyse.py --quick && python bench/opt.py --quick
 
 reproduce: setup
 	@. scripts/env.sh && python -m hsehv_sim reproduce -o docs/reproduction.md

@@ -20,8 +20,12 @@ def main() -> None:
     for path in sorted((TOP / 'src/hsehv_msgs/srv').glob('*.srv')):
         out += [f'### hsehv_msgs/srv/{path.stem}', '', '```', path.read_text().rstrip(), '```', '']
     out += ['## Node parameters (defaults)', '',
-            'Ranges are enforced by the parameter descriptors; see each node\'s `ros2 param describe` '
-            'or the SPECS tables in the node modules.', '']
+            'Ranges are enforced by the parameter descriptors (`ros2 param describe`); the tables of '
+            'descriptions, units and ranges are in the node modules (rail_profile `SPECS`, simulator '
+            '`DESIGN`, optimiser `PARAMETERS`, analyser and recorder in their constructors).', '',
+            'Service notes: in Optimise, `seed` 0 is a valid seed (pass a negative value for the '
+            'node\'s default); Evaluate\'s `d1_true` uses the objective of the last optimise run, else '
+            'the node\'s `objective` parameter; AnalyseBag\'s `topic` may also name a CarState topic.', '']
     for pkg, name in CONFIGS:
         out += [f'### {pkg}: `config/{name}`', '', '```yaml',
                 (TOP / 'src' / pkg / 'config' / name).read_text().rstrip(), '```', '']

@@ -10,6 +10,21 @@ stamp="$venv/.hsehv-requirements.sha256"
 
 say() { printf '[setup] %s\n' "$*"; }
 
+# Build tools the wheels need (present on these machines; installed from Debian where missing).
+missing=()
+for tool in cmake g++ make; do command -v "$tool" >/dev/null 2>&1 || missing+=("$tool"); done
+python3 -c 'import ensurepip' 2>/dev/null || missing+=(python3-venv)
+pyinc=$(python3 -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
+[ -f "$pyinc/Python.h" ] || missing+=(python3-dev)
+if [ ${#missing[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    say "installing build tools from Debian: ${missing[*]}"
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
+  else
+    say "missing build tools: ${missing[*]} (install them, e.g. sudo apt-get install ${missing[*]})"; exit 1
+  fi
+fi
+
 if [ -n "${ROS_DISTRO:-}" ] && python3 -c 'import rclpy' 2>/dev/null; then
   say "using the sourced ROS 2 ${ROS_DISTRO} install"
   python=python3

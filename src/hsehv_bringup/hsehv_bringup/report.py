@@ -180,7 +180,7 @@ def write_outputs(out: Path, settings: dict, designs: dict, evals: dict, before:
           'and live.', '',
           '## Optimisation', '',
           f"R^2 train {opt.r2_train:.4f}, test {opt.r2_test:.4f}; hypervolume {opt.hypervolume:.5g} against "
-          f"{list(np.round(opt.reference_point, 4))}; {opt.evaluations} surrogate evaluations, {opt.true_evaluations} "
+          f"{[round(float(v), 4) for v in opt.reference_point]}; {opt.evaluations} surrogate evaluations, {opt.true_evaluations} "
           f"true-model evaluations, {opt.wall_time:.2f} s; chosen mu = {opt.chosen_mu:.3f}. {opt.message}", '',
           f'![Pareto front]({rel(out / "figures" / "pareto_front.png")})', '',
           '## Load sweep of the chosen design (Table 4)', '', sweep_table, '',

@@ -231,7 +231,8 @@ def study(out: Path, settings: dict) -> dict:
                     sample_rate=float(trip['sample_rate']), topic='car/state', type='car_state')
         graph.start('hsehv_opt', 'optimiser', config_file('hsehv_opt', 'optimiser.yaml'),
                     objective=settings['optimise']['objective'], amplitude=float(trip['amplitude_left']),
-                    speed=float(trip['speed']), wavelength=float(trip['wavelength']))
+                    speed=float(trip['speed']), wavelength=float(trip['wavelength']),
+                    trip_travel=float(trip['travel']), trip_dt=1.0 / float(trip['sample_rate']))
         client = StudyClient()
         for cl in (client.start_trip, client.optimise_srv, client.evaluate_srv, client.analyse_bag):
             if not cl.wait_for_service(timeout_sec=60.0):

@@ -18,6 +18,8 @@ optimiser:
     duration: 10.0                      # paper_pp window [s]
     dt: 0.001                           # paper_pp step [s]
     start: rest                         # rest or steady
+    trip_travel: 200.0                  # iso_* objectives: travel of the simulated jerk-limited trip [m]
+    trip_dt: 0.002                      # iso_* objectives: time step of that trip [s]
     train_samples: 30
     test_samples: 10
     surrogate: auto                     # rsm, rsm_rbf, auto

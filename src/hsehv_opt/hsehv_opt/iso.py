@@ -37,7 +37,8 @@ def iso_objective(space: DesignSpace, x: np.ndarray, load: float, objective: str
                         l2=f.l2, load=float(load)).validate()
     rail = SineProfile(amplitude_left=f.amplitude, amplitude_right=f.amplitude_right,
                        wavelength=f.wavelength)
-    motion = JerkLimitedTrip(travel=float(travel), speed=f.speed)
+    # lower shoes at height 0 at the start, as rail_profile's default start_height = l2
+    motion = JerkLimitedTrip(travel=float(travel), speed=f.speed, start_height=f.l2)
     trip = simulate_trip(car, rail=rail, motion=motion, dt=dt)
     t = np.asarray(trip.t, float)
     rec = Recording(times=t, x=np.zeros_like(t), y=np.asarray(trip.floor_acceleration, float),

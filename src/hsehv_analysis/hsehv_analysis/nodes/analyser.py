@@ -30,6 +30,7 @@ from hsehv_msgs.msg import AxisVibration, CarState, RideQuality
 from hsehv_msgs.srv import AnalyseBag
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
@@ -131,6 +132,9 @@ class Analyser(Node):
         self.has_sound = bool(str(g('sound_topic').value))
         if self.has_sound:
             self.create_subscription(Float64, str(g('sound_topic').value), self.on_sound, 10)
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason='analyser parameters are read at start-up: restart the node with '
+                                     '--ros-args -p NAME:=VALUE (or a --params-file)'))
         self.pub = self.create_publisher(RideQuality, 'ride_quality', 10)
         self.live_pub = self.create_publisher(Float64, 'ride_quality/live_y_pkpk', 10)
         self.create_service(AnalyseBag, '~/analyse_bag', self.on_analyse_bag)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -56,6 +57,9 @@ class Recorder(Node):
         self.conns: dict[str, object] = {}
         self.subs = []
         self.closed = False
+        self.add_on_set_parameters_callback(lambda params: SetParametersResult(
+            successful=False, reason='recorder parameters are read at start-up: restart the node with '
+                                     '--ros-args -p NAME:=VALUE (or a --params-file)'))
         self.pub = self.create_publisher(UInt64, '~/count', 10)
         self.timer = self.create_timer(0.2, self.discover)
         self.get_logger().info(f'recording {self.topics} into {out} ({storage})')

@@ -56,6 +56,8 @@ PARAMETERS = {
     "duration": ("paper_pp simulation window", "s", 1.0e-3, 1.0e4),
     "dt": ("paper_pp time step", "s", 1.0e-6, 1.0),
     "start": ("paper_pp initial state: rest or steady", "", None, None),
+    "trip_travel": ("travel of the whole trip simulated for the ISO objectives", "m", 1.0, 5000.0),
+    "trip_dt": ("time step of that trip simulation", "s", 1.0e-5, 0.01),
     "train_samples": ("Latin hypercube training samples", "1", 10, 100000),
     "test_samples": ("Latin hypercube test samples", "1", 0, 100000),
     "surrogate": ("rsm, rsm_rbf or auto", "", None, None),
