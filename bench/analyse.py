@@ -187,6 +187,13 @@ def main() -> None:
 
         read = run('read')
         ana = run('analyse')
+        # The stated constant: the peak RSS of analysing a one-trip bag of the same kind (imports,
+        # reader and chunk buffers, FFT workspace, one run); the long bag may only add run arrays.
+        small = Path(d) / 'small'
+        generate(small, 0.02, 1, fs)
+        one = json.loads(subprocess.run(
+            [sys.executable, __file__, '--child', 'analyse', str(small)], capture_output=True, text=True,
+            check=True).stdout)
     run_mb = (longest + 2 * 4.0) * fs * 4 * 8 / 2**20
     print(json.dumps({
         'samples': n,
@@ -199,9 +206,11 @@ def main() -> None:
         'samples_per_second': round(n / ana['time']),
         'ratio_to_bare_read': round(ana['time'] / read['time'], 3),
         'peak_rss_mb': round(ana['peak_rss_mb'], 1),
-        'rss_constant_mb': round(ana['base_rss_mb'], 1),
+        'rss_after_imports_mb': round(ana['base_rss_mb'], 1),
+        'rss_constant_mb': round(one['peak_rss_mb'], 1),
+        'rss_constant_is': 'peak RSS of analysing a one-trip bag of the same kind',
         'longest_run_arrays_mb': round(run_mb, 2),
-        'rss_target_mb': round(3 * run_mb + ana['base_rss_mb'], 1),
+        'rss_target_mb': round(3 * run_mb + one['peak_rss_mb'], 1),
         'note': 'bare read = rosbags Reader + deserialize_cdr; analysis decodes Imu in numpy batches',
         **(live or {}),
     }))
