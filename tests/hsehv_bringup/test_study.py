@@ -23,8 +23,8 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     study = executable('hsehv_bringup', 'study')
     out = tmp_path / 'out'
     env = dict(ros_env_for)
-    res = subprocess.run([str(study), '--out', str(out), '--generations', '60', '--time-scale', '4',
-                          '--travel', '40'], env=env, capture_output=True, text=True, timeout=400)
+    res = subprocess.run([str(study), '--out', str(out), '--generations', '60', '--time-scale', '2',
+                          '--travel', '70'], env=env, capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['processes_left'] == []
@@ -37,7 +37,7 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
             rq = json.loads((out / 'ride_quality' / f'{name}_{kind}.json').read_text())
             assert all(math.isfinite(v) for v in (rq['y']['max_peak_to_peak'], rq['y']['a95_peak_to_peak'],
                                                    rq['v_max'], rq['distance']))
-            assert 5.0 < rq['v_max'] <= 7.0 * 1.001  # a 40 m trip peaks below the rated 7 m/s
+            assert rq['v_max'] == pytest.approx(7.0, rel=0.01)  # a 70 m trip still reaches the rated 7 m/s
     for fig in ('before_after.png', 'pareto_front.png', 'trip_before_000.png', 'trip_after_000.pdf'):
         assert (out / 'figures' / fig).stat().st_size > 10_000
     report = (out / 'report.md').read_text()
@@ -60,7 +60,7 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     assert np.all(np.diff([r['f1_decoupled_hz'] for r in sweep]) < 0)
     assert summary['optimisation']['r2_test'] > 0.9
     # the graph can run again right away in the same place
-    again = subprocess.run([str(study), '--out', str(out), '--generations', '10', '--time-scale', '5', '--travel', '20'],
+    again = subprocess.run([str(study), '--out', str(out), '--generations', '10', '--time-scale', '3', '--travel', '70'],
                            env=env, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads((out / 'summary.json').read_text())['processes_left'] == []

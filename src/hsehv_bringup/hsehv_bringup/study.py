@@ -273,7 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--config', type=Path, help='study settings YAML (default: installed config/study.yaml)')
     ap.add_argument('--generations', type=int, help='GA generations (default from the settings: 500)')
     ap.add_argument('--time-scale', type=float, help='simulated seconds per wall second')
-    ap.add_argument('--travel', type=float, help='trip height [m]')
+    ap.add_argument('--travel', type=float, help='trip height [m]; at least about 60 m so that a 7 m/s trip '
+                    'has a constant-speed region for the ISO metrics')
     args = ap.parse_args(argv)
     try:
         settings = load_settings(args.config)

@@ -1,9 +1,9 @@
 """Recorder node: raw subscriptions into a rosbag2 bag written with rosbags.
 
 Parameters: ``topics`` (string array), ``output`` (bag folder), ``storage`` (mcap or sqlite3).
-On SIGINT or SIGTERM the bag is closed, so every message the node received is in it. After each
-written message the node publishes the running count on ``~/count`` (std_msgs/UInt64), and logs
-the final count when it closes.
+On SIGINT or SIGTERM the bag is closed, so every message the node received is in it. Every 50 ms
+while it grows, the node publishes the count of written messages on ``~/count`` (std_msgs/UInt64),
+and it logs the final count when it closes.
 """
 
 from __future__ import annotations
@@ -62,6 +62,8 @@ class Recorder(Node):
                                      '--ros-args -p NAME:=VALUE (or a --params-file)'))
         self.pub = self.create_publisher(UInt64, '~/count', 10)
         self.timer = self.create_timer(0.2, self.discover)
+        self.unreported = False
+        self.count_timer = self.create_timer(0.05, self.report)
         self.get_logger().info(f'recording {self.topics} into {out} ({storage})')
 
     def discover(self) -> None:
@@ -86,7 +88,14 @@ class Recorder(Node):
             return
         self.writer.write(conn, time.time_ns(), raw)  # type: ignore[arg-type]
         self.count += 1
-        self.pub.publish(UInt64(data=self.count))
+        self.unreported = True
+
+    def report(self) -> None:
+        """Publish the count of written messages (every 50 ms while it changes: a message per
+        written message would halve the rate the recorder keeps up with)."""
+        if self.unreported:
+            self.unreported = False
+            self.pub.publish(UInt64(data=self.count))
 
     def close(self) -> None:
         """Close the bag (idempotent)."""
@@ -107,10 +116,15 @@ def main(args: list[str] | None = None) -> None:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()  # one executor for the whole run: rclpy.spin_once would
+    executor.add_node(node)              # rebuild it for every message
     try:
         while not stop and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
     finally:
+        executor.shutdown()
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()
