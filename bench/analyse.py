@@ -134,8 +134,7 @@ def bench_live(seconds: float) -> dict:
             if lag > 0:
                 time.sleep(lag)
             st = rec.times[i]
-            msg.header.stamp.sec = int(st)
-            msg.header.stamp.nanosec = int(round((st - int(st)) * 1e9)) % 1_000_000_000
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(st * 1e9)), 1_000_000_000)
             msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = rec.x[i], rec.y[i], rec.z[i]
             pub.publish(msg)
             published += 1
@@ -146,6 +145,8 @@ def bench_live(seconds: float) -> dict:
     time.sleep(3.0)
     proc.send_signal(2)
     log = proc.communicate(timeout=20)[0]
+    (repo / 'log').mkdir(exist_ok=True)
+    (repo / 'log' / 'bench-live-analyser.log').write_text(log)
     ex.shutdown()
     node.destroy_node()
     rclpy.shutdown()

@@ -111,7 +111,8 @@ def test_analyser_live_and_service(node_ctx, ros_env, tmp_path: Path) -> None:
         for k in range(len(rec)):
             m = Imu()
             t = rec.times[k]
-            m.header.stamp = Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
+            sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+            m.header.stamp = Time(sec=sec, nanosec=nanosec)
             m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = rec.x[k], rec.y[k], rec.z[k]
             pub.publish(m)
             if k % 256 == 0:

@@ -52,9 +52,9 @@ def _fp(desc: str, lo: float, hi: float) -> ParameterDescriptor:
 def to_msg(run: RunResult, stamp_source: str | None = None) -> RideQuality:
     """Convert a library result into hsehv_msgs/RideQuality."""
     msg = RideQuality()
-    sec = int(math.floor(run.end_stamp))
+    sec, nanosec = divmod(int(round(run.end_stamp * 1e9)), 1_000_000_000)  # no 1 s step back at .9999999995
     msg.header.stamp.sec = sec
-    msg.header.stamp.nanosec = int(round((run.end_stamp - sec) * 1e9)) % 1_000_000_000
+    msg.header.stamp.nanosec = nanosec
     msg.source = stamp_source or run.source
     msg.run_index = run.index
     msg.boundary_mode = run.boundaries.mode
