@@ -16,6 +16,16 @@ def _pyplot():
     return plt
 
 
+def _finish(plt, fig, ax, path: Path) -> Path:
+    """Legend, grid, layout; save as PNG and close."""
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def plot_front(result, path: Path) -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -29,12 +39,7 @@ def plot_front(result, path: Path) -> Path:
         ax.plot(result.chosen_d1_verified, result.chosen_F[1], "kx", ms=10, label="chosen, true d1")
     ax.set_xlabel("d1 peak-to-peak acceleration [m/s$^2$]")
     ax.set_ylabel("d2 = -f1 [Hz]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, ax, path)
 
 
 def plot_surrogate(result, path: Path) -> Path:
@@ -50,12 +55,7 @@ def plot_surrogate(result, path: Path) -> Path:
     ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
     ax.set_xlabel("d1 true model [m/s$^2$]")
     ax.set_ylabel(f"d1 surrogate ({result.surrogate.kind}) [m/s$^2$]")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, ax, path)
 
 
 def plot_convergence(result, path: Path) -> Path:
@@ -68,12 +68,7 @@ def plot_convergence(result, path: Path) -> Path:
     ax.set_xlabel("generation")
     ax.set_ylabel("hypervolume [m/s$^2$ Hz]")
     ax.set_title(f"reference point {np.round(result.reference_point, 4).tolist()}", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(plt, fig, ax, path)
 
 
 def plot_all(result, directory: str | Path) -> list[Path]:
