@@ -123,6 +123,15 @@ class StudyClient:
                 raise StudyError(f'{what}: {p.name} refused: {r.reason}')
 
 
+def trip_samples(trip: dict) -> int:
+    """Samples of one trip as rail_profile publishes it (the same motion model, from the library)."""
+    from hsehv_sim.motion import JerkLimitedTrip
+
+    motion = JerkLimitedTrip(travel=trip['travel'], speed=trip['speed'], acceleration=trip['acceleration'],
+                             jerk=trip['jerk'], dwell=trip['dwell'])
+    return int(round(motion.duration * trip['sample_rate'])) + 1
+
+
 def _say(msg: str) -> None:
     print(f'[study] {msg}', flush=True)
 
@@ -146,9 +155,9 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
     started = client.call(client.start_trip, client.types['Trigger'].Request(), 10.0, 'start_trip')
     if not started.success:
         raise StudyError(f'rail_profile refused the trip: {started.message}')
-    samples = int(started.message.split(':')[1].split()[0])
-    blocks = math.ceil(samples / 10)
     trip = settings['trip']
+    samples = trip_samples(trip)
+    blocks = math.ceil(samples / 10)
     wall = samples / trip['sample_rate'] / trip['time_scale']
     _say(f'{name}: {started.message}; about {wall:.0f} s')
     client.wait_for(lambda: len(client.ride_quality) > seen, 3 * wall + 60, f'the live RideQuality of trip {name}')
