@@ -31,21 +31,32 @@ def installed_executable(package: str, executable: str) -> Path:
     return path
 
 
+def discovery_range() -> str:
+    """SYSTEM_DEFAULT where scripts/env.sh applied the loopback-only Fast DDS profile (it then is the
+    discovery configuration), else LOCALHOST."""
+    profile = os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE') or os.environ.get(
+        'FASTRTPS_DEFAULT_PROFILES_FILE'
+    )
+    if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'SYSTEM_DEFAULT' and profile:
+        return 'SYSTEM_DEFAULT'
+    return 'LOCALHOST'
+
+
 @pytest.fixture(scope='session')
 def ros_domain() -> int:
     """A private ROS_DOMAIN_ID for this test run (also set in this process for in-process nodes)."""
     domain = int(os.environ.get('HSEHV_TEST_DOMAIN', random.randint(110, 200)))
     os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range()
     return domain
 
 
 @pytest.fixture
 def ros_env_for(ros_domain, tmp_path) -> dict[str, str]:
-    """Environment for node subprocesses: the private domain, loopback discovery, logs in tmp."""
+    """Environment for node subprocesses: the private domain, loopback only, logs in tmp."""
     env = dict(os.environ)
     env['ROS_DOMAIN_ID'] = str(ros_domain)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range()
     env['ROS_LOG_DIR'] = str(tmp_path / 'roslog')
     env['PYTHONUNBUFFERED'] = '1'
     return env
