@@ -83,7 +83,11 @@ def run_in_namespace(env: dict[str, str]) -> dict:
         pytest.skip('no network namespaces here (needs root)')
     out = subprocess.run(
         ['unshare', '--net', sys.executable, '-c', NAMESPACE, NODE, '8'],
-        capture_output=True, text=True, env=env, timeout=300, check=False,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=False,
     )
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])

@@ -41,19 +41,34 @@ def config_file(package: str, name: str) -> Path:
 class NodeProcess:
     """One node process (``args[0]`` an installed executable) in its own session, its stdout and
     stderr in the file ``log``; :meth:`stop` ends it with SIGINT, then SIGKILL. The study's
-    :class:`Graph` and the test fixtures both start nodes through this class."""
+    :class:`Graph` and the test fixtures both start nodes through this class.
 
-    def __init__(self, name: str, args: Sequence[str], *, env: dict[str, str], log: Path) -> None:
+    ``process_group``: ``None`` (default) starts it in a session of its own; ``0`` makes it the
+    leader of a new process group, a group id puts it in that group, as ``ros2 launch`` (and a
+    terminal's Ctrl-C) has every node of a graph in one group.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        args: Sequence[str],
+        *,
+        env: dict[str, str],
+        log: Path,
+        process_group: int | None = None,
+    ) -> None:
         self.name = name
         self.log = log
+        where = {'start_new_session': True} if process_group is None else {'process_group': process_group}
         with open(log, 'w') as handle:
             self.proc = subprocess.Popen(
                 [str(a) for a in args],
                 env=env,
                 stdout=handle,
                 stderr=subprocess.STDOUT,
-                start_new_session=True,
+                **where,
             )
+        self.own_group = process_group in (None, 0)
 
     def running(self) -> bool:
         """Whether the process has not exited yet."""
@@ -67,11 +82,12 @@ class NodeProcess:
         """SIGINT to its process group (as Ctrl-C in a terminal), then SIGKILL after ``timeout`` [s];
         returns the exit code (0 for a clean stop)."""
         if self.running():
+            kill = os.killpg if self.own_group else os.kill
             try:
-                os.killpg(self.proc.pid, signal.SIGINT)
+                kill(self.proc.pid, signal.SIGINT)
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
+                kill(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(5)
             except ProcessLookupError:
                 self.proc.wait(5)
@@ -80,11 +96,17 @@ class NodeProcess:
 
 @dataclass
 class Graph:
-    """A group of node processes sharing one environment; a context manager that stops them all."""
+    """A group of node processes sharing one environment; a context manager that stops them all.
+
+    ``one_group``: every node in one process group (the first node leads it), as ``ros2 launch``
+    starts them; :meth:`signal` then sends a signal to all of them at once, as Ctrl-C in the
+    terminal of a launch does. Otherwise each node has a session of its own.
+    """
 
     log_dir: Path
     env: dict[str, str] = field(default_factory=lambda: dict(os.environ))
     nodes: list[NodeProcess] = field(default_factory=list)
+    one_group: bool = False
 
     def start(
         self, package: str, exe: str, params_file: Path | None = None, *, _extra: Sequence[str] = (), **params
@@ -98,19 +120,27 @@ class Graph:
         for key, value in params.items():
             args += ['-p', f'{key.replace("__", ".")}:={_ros_value(value)}']
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        node = NodeProcess(exe, args, env=self.env, log=self.log_dir / f'{exe}-{len(self.nodes)}.log')
+        group = None
+        if self.one_group:
+            group = self.nodes[0].proc.pid if self.nodes else 0
+        node = NodeProcess(
+            exe, args, env=self.env, log=self.log_dir / f'{exe}-{len(self.nodes)}.log', process_group=group
+        )
         self.nodes.append(node)
         time.sleep(0.05)
         return node
 
-    def start_spec(self, spec: NodeSpec) -> NodeProcess:
-        """Start a :class:`hsehv_bringup.launch_plan.NodeSpec` as the launch file would."""
+    def start_spec(self, spec: NodeSpec, *, namespace: str = '') -> NodeProcess:
+        """Start a :class:`hsehv_bringup.launch_plan.NodeSpec` as the launch file would (in
+        ``namespace``, if given, as ``Node(namespace=...)`` does)."""
         files = [Path(p) for p in spec.parameters if isinstance(p, (str, Path)) and str(p)]
         values: dict = {}
         for p in spec.parameters:
             if isinstance(p, dict):
                 values.update(p)
         extra = [a for f in files[1:] for a in ('--params-file', str(f))]
+        if namespace:
+            extra += ['-r', f'__ns:={namespace}']
         return self.start(
             spec.package,
             spec.executable,
@@ -118,6 +148,15 @@ class Graph:
             _extra=extra,
             **{k.replace('.', '__'): v for k, v in values.items()},
         )
+
+    def signal(self, sig: int) -> None:
+        """Send ``sig`` to the graph's process group (``one_group``), as a terminal's Ctrl-C does."""
+        if not self.one_group or not self.nodes:
+            raise GraphError('signal() needs a graph started with one_group=True')
+        try:
+            os.killpg(self.nodes[0].proc.pid, sig)
+        except ProcessLookupError:
+            pass  # every node has exited already
 
     def stop(self, node: NodeProcess, timeout: float = 10.0) -> int:
         """SIGINT to the node's process group, SIGKILL after ``timeout``; returns the exit code."""

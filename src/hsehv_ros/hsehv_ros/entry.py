@@ -12,15 +12,26 @@
   during the interpreter's teardown cannot end it with -SIGINT instead of the exit code;
 - a take interrupted by the signal counts as the clean stop it is: a KeyboardInterrupt raised while
   pybind11 converts the arguments of ``take_message`` reaches us as "RuntimeError: Unable to convert
-  call argument '0'", and a take on an entity whose context the signal shut down fails likewise.
+  call argument '0'", and a take on an entity whose context the signal shut down fails likewise;
+- the process ends in ``run()``, in a fixed order and at once: close, executor, node, context shut
+  down, then the context (and with it the DDS participant, which tells its peers that it left)
+  destroyed while the interpreter is whole, stdout and stderr flushed, and ``os._exit`` with the exit
+  code. The interpreter's own teardown is skipped on purpose: it joins every worker thread of a
+  ``MultiThreadedExecutor`` (concurrent.futures' exit hook), so a callback still running kept a
+  stopped optimiser alive for many seconds, and it frees rclpy and DDS objects in no set order while
+  DDS threads and daemon threads still run, the kind of teardown that ended a node with SIGSEGV
+  (issue 16). ``close()`` is where a node finishes its work (a bag, a child process); nothing may
+  rely on atexit hooks.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 from collections.abc import Callable
+from typing import NoReturn
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
@@ -63,19 +74,44 @@ def run(
     args: list[str] | None = None,
     executor_factory: Callable[[], Executor] | None = None,
     startup_errors: tuple[type[BaseException], ...] = (),
-) -> int:
-    """Create the node with ``factory``, spin it until Ctrl-C or SIGTERM; return the exit code.
+) -> NoReturn:
+    """Create the node with ``factory``, spin it until Ctrl-C or SIGTERM, then end the process with
+    the exit code (0, or 2 after a start-up error).
 
     ``startup_errors``: further exception types that mean bad configuration (exit 2, one line).
     """
+    _end(_run(factory, name=name, args=args, executor_factory=executor_factory,
+              startup_errors=startup_errors))
+
+
+def _end(code: int) -> NoReturn:
+    """End the process now with ``code``, after flushing stdout and stderr (see the module doc)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):
+            pass
+    os._exit(code)
+
+
+def _run(
+    factory: Callable[[], Node],
+    *,
+    name: str,
+    args: list[str] | None,
+    executor_factory: Callable[[], Executor] | None,
+    startup_errors: tuple[type[BaseException], ...],
+) -> int:
     node: Node | None = None
+    context = None
     _signalled.clear()
     # Installed before rclpy.init, so that rclpy's handlers chain to them: the flag tells a signal
     # from a genuine error when spinning ends in a RuntimeError.
     signal.signal(signal.SIGINT, _on_sigint)
     signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        with rclpy.init(args=args):
+        with rclpy.init(args=args) as init:
+            context = getattr(init, 'context', None)
             try:
                 node = factory()
             except STARTUP_ERRORS + startup_errors as exc:
@@ -103,6 +139,11 @@ def run(
         # -SIGINT; ignored signals stay ignored.
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
+        if context is not None:
+            try:
+                context.destroy()  # the DDS participant goes now, its peers told, not at exit
+            except Exception:  # noqa: BLE001, S110 - the process ends anyway
+                pass
     return 0
 
 
