@@ -5,8 +5,11 @@
   keeps discovery datagrams on 127.0.0.1 but still binds UDP sockets on 0.0.0.0 and on every
   address of the machine; with this profile every UDP socket of a node is bound to 127.0.0.1.
 
-  - udp_loopback: UDPv4 restricted to 127.0.0.1 (unicast and multicast discovery and user data);
-  - shm: shared memory between processes of this machine (no socket; as in Fast DDS's default);
+  - udp_loopback: UDPv4 restricted to 127.0.0.1; discovery by unicast to the participant ports on
+    127.0.0.1 (initial peers, no multicast locators: metatraffic unicast on 127.0.0.1);
+  - shm: shared memory between processes of this machine (no socket; as in Fast DDS's default),
+    which carries the user data between local processes (no user locator list is given, so Fast DDS
+    announces its shared-memory locators as well as the UDP one);
   - no builtin transports, so Fast DDS adds no UDP transport on every interface.
   See docs/setup.md (Network) for what remains.
 -->
@@ -36,9 +39,6 @@
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
         </builtin>
-        <defaultUnicastLocatorList>
-          <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
-        </defaultUnicastLocatorList>
         <userTransports>
           <transport_id>shm</transport_id>
           <transport_id>udp_loopback</transport_id>
