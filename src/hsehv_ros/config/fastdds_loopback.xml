@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   hsehv: Fast DDS transports on loopback only (scripts/env.sh exports FASTDDS_DEFAULT_PROFILES_FILE
-  and FASTRTPS_DEFAULT_PROFILES_FILE to this file). ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone
+  and, for a Jazzy Fast DDS 2, FASTRTPS_DEFAULT_PROFILES_FILE to this file; with it ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT). ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone
   keeps discovery datagrams on 127.0.0.1 but still binds UDP sockets on 0.0.0.0 and on every
   address of the machine; with this profile every UDP socket of a node is bound to 127.0.0.1.
 
