@@ -117,9 +117,12 @@ def _run(
             except STARTUP_ERRORS + startup_errors as exc:
                 print(f'{name}: {one_line(exc)}', file=sys.stderr)
                 return 2
-            executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
-            executor.add_node(node)
+            executor: Executor | None = None
             try:
+                # a SIGTERM right after the node was built shuts the context down under us: the
+                # executor then cannot be made (RCLError), which is the clean stop it is
+                executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
+                executor.add_node(node)
                 executor.spin()
             except (KeyboardInterrupt, ExternalShutdownException):
                 pass
@@ -147,7 +150,7 @@ def _run(
     return 0
 
 
-def _close(node: Node, executor: Executor) -> None:
+def _close(node: Node, executor: Executor | None) -> None:
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for sig in previous:
         signal.signal(sig, signal.SIG_IGN)
@@ -155,7 +158,8 @@ def _close(node: Node, executor: Executor) -> None:
         close = getattr(node, 'close', None)
         if callable(close):
             close()
-        executor.shutdown(timeout_sec=1.0)
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
     finally:
         for sig, handler in previous.items():
