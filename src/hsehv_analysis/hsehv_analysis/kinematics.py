@@ -16,7 +16,11 @@ accelerometer alone cannot tell rest from constant-speed travel (both are still)
 assumes that a stream starts, or restarts after a time jump or a silence, with the car at rest. If
 it sees lift-like motion before the first still window (an analyser started mid-trip), the runs
 after it are reported incomplete until a still stretch of ``confirm_rest_s`` (longer than any
-constant-speed phase) proves the car at rest. A run is cut, and reported incomplete, at a time
+constant-speed phase) proves the car at rest. If the first still window is a constant acceleration
+(started during one), the trip's constant speed, deceleration and rest all speed the car up as seen
+from that level; a still stretch speeding it up ``SECOND_ACCEL_RATIO`` times harder than the run's
+first one (no lift trip does that) cuts the run, and the first still stretch after it (the rest at
+the end of that trip) is the new rest level. A run is cut, and reported incomplete, at a time
 jump of more than ``jump_s``, when its velocity exceeds ``max_speed`` (the rest level was wrong),
 when it stays still for ``confirm_rest_s`` without coming back to zero velocity, after
 ``max_run_s``, and when the sensor is handled (z more than ``handling_accel`` from the rest level).
@@ -155,7 +159,13 @@ class Segment:
 HANDLING_ONSET_S = 1.0
 """A run cut by sensor handling within this time of its trigger is no run: it is skipped [s]."""
 
-_END, _FINISH, _JUMP, _SPEED, _STEADY, _MAX_RUN, _HANDLING = (
+SECOND_ACCEL_RATIO = 1.5
+"""A lift speeds up once per trip: from rest, at one constant acceleration. A still stretch in a run
+that speeds the car up (offset from the rest level in the direction of the velocity) more than this
+many times harder than the run's first such stretch proves the rest level wrong: the data started
+during an acceleration, and the first stretch was the trip's constant speed or rest [1]."""
+
+_END, _FINISH, _JUMP, _SPEED, _STEADY, _MAX_RUN, _HANDLING, _TWICE = (
     'end',
     'finish',
     'jump',
@@ -163,6 +173,7 @@ _END, _FINISH, _JUMP, _SPEED, _STEADY, _MAX_RUN, _HANDLING = (
     'steady',
     'max_run',
     'handling',
+    'twice',
 )
 
 
@@ -308,6 +319,10 @@ class RunSegmenter:
         self._cursor = 0
         self._trigger = 0
         self._pre_roll = 0
+        self._accel_off: float | None = None
+        self._twice = (0.0, 0.0)
+        self._skip_still = False
+        self._cut_note = ''
 
     def _jump(self, step: float, at: float, out: list[Segment]) -> None:
         self.jumps += 1
@@ -379,6 +394,16 @@ class RunSegmenter:
     def _idle(self, c: _Chunk, pos: int) -> int:
         n = c.still.size
         o = self.options
+        if self._rest is None and self._skip_still:
+            # the run was cut inside a constant acceleration: its still windows are not rest
+            loud = np.flatnonzero(~c.still[pos:])
+            stop = n if loud.size == 0 else pos + int(loud[0])
+            self._append(c.cols, pos, stop)
+            self._trim_preroll()
+            if loud.size:
+                self._skip_still = False
+            if stop > pos:
+                return stop
         if self._rest is None:
             flags = np.flatnonzero(c.still[pos:])
             stop = n if flags.size == 0 else pos + int(flags[0]) + 1
@@ -419,7 +444,14 @@ class RunSegmenter:
         o = self.options
         self._rest = level.copy()
         dev = max(abs(self._dev_hi - level[2]), abs(self._dev_lo - level[2]))
-        if math.isfinite(dev) and o.threshold < dev <= o.handling_accel:
+        if self._cut_note:
+            # the motion before this still window was the end of the trip whose run was cut
+            self._carry_notes.append(
+                f'rest level re-established at the first still stretch after the run before was cut '
+                f'({self._cut_note})'
+            )
+            self._cut_note = ''
+        elif math.isfinite(dev) and o.threshold < dev <= o.handling_accel:
             self._joined = True
             self._joined_note = (
                 f'motion before the first still window (up to {dev:.3f} m/s^2 from the rest level): '
@@ -437,6 +469,7 @@ class RunSegmenter:
         self._z_prev = float(self._rest[2])
         self._run_baseline = self.baseline
         self._trigger = trigger
+        self._accel_off = None
         self._run_carried = self._carry_notes
         self._carry_notes = []
         notes = list(self._run_carried)
@@ -487,6 +520,13 @@ class RunSegmenter:
         v_rest = np.maximum(o.v_rest, o.rest_fraction * peak)
         dev = np.abs(c.smooth[pos:stop_limit] - rest_z)
         quiet = (dev < o.threshold) & (speed < v_rest)
+        # still windows that speed the car up: offset from the rest level in the velocity's direction
+        off = c.means[2][pos:stop_limit] - rest_z
+        speeding = c.still[pos:stop_limit] & (np.abs(off) > o.threshold) & (np.sign(off) == np.sign(v))
+        hits = np.flatnonzero(speeding)
+        ref = self._accel_off if self._accel_off is not None else (float(off[hits[0]]) if hits.size else 0.0)
+        harder = (np.sign(off) == math.copysign(1.0, ref)) & (np.abs(off) > SECOND_ACCEL_RATIO * abs(ref))
+        twice = speeding & harder
         # length of the run of consecutive quiet samples ending at each index, with carry
         idx = np.arange(quiet.size)
         last_loud = np.maximum.accumulate(np.where(~quiet, idx, -1))
@@ -497,6 +537,7 @@ class RunSegmenter:
             _SPEED: speed > o.max_speed,
             _STEADY: c.runlen[pos:stop_limit] >= self._confirm_flags,
             _HANDLING: dev > o.handling_accel,
+            _TWICE: twice,
         }
         first = {k: int(np.argmax(e)) for k, e in events.items() if e.any()}
         kind = min(first, key=lambda k: first[k]) if first else None
@@ -504,6 +545,10 @@ class RunSegmenter:
         if kind == _HANDLING:
             end = first[kind]  # the handled samples are not part of the run
         self._cursor = c.base + pos + end
+        if self._accel_off is None and hits.size and hits[0] < end:
+            self._accel_off = ref
+        if kind == _TWICE:
+            self._twice = (float(off[end - 1]), ref)
         if end:
             self._peak_v = max(self._peak_v, float(peak[end - 1]))
             self._v = float(v[end - 1])
@@ -565,6 +610,12 @@ class RunSegmenter:
             notes.append(
                 f'sensor handled (z more than {o.handling_accel:g} m/s^2 from the rest level): run cut'
             )
+        elif kind == _TWICE:
+            notes.append(
+                f'the car speeds up a second time and harder ({self._twice[0]:+.3f} m/s^2 after '
+                f"{self._twice[1]:+.3f} m/s^2 from the run's rest level: the data started during an "
+                'acceleration, that level was not rest; no lift trip speeds up twice): run cut'
+            )
         complete = self._trusted and at_rest and kind in (_END, _FINISH)
         rec = Recording(
             times=cols[0],
@@ -587,6 +638,14 @@ class RunSegmenter:
                 self._rest = self._last_still_mean.copy()
             if kind == _STEADY:
                 self._joined = False
+        elif kind == _TWICE:
+            # the car is in the deceleration of the trip the data joined: the next still stretch
+            # after it is the rest at the end of that trip
+            self._rest = None
+            self._joined = False
+            self._skip_still = True
+            self._cut_note = 'it sped up twice: the data started during an acceleration'
+            self._dev_lo, self._dev_hi = math.inf, -math.inf
         elif kind in (_SPEED, _MAX_RUN):
             self._rest = None
             self._joined = True

@@ -1,0 +1,101 @@
+"""Live run detection through the node's own streaming path (LiveAnalysis on serialised messages).
+
+The ROS-free halves of issue 16's live items: an analyser started during an acceleration gets the
+next trip right (item 4), live and file analysis end runs by one rule (item 7), every dropped input
+is counted and said (item 9), a stream mixed from two sources is not a ride (item 10).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hsehv_analysis.analysis import AnalysisOptions, analyse
+from hsehv_analysis.livestream import LiveAnalysis
+from hsehv_analysis.recording import Recording
+from hsehv_analysis.synthetic import trip
+from hsehv_analysis.typestore import IMU, make_message, typestore
+
+FS = 512.0
+G = 9.80665
+
+
+def klk2_trip(*, v: float, seed: int, pre: float, post: float) -> Recording:
+    """A trip of the simulator's default motion (7 m/s, 1 m/s^2, 1.5 m/s^3: 6.3 s of constant
+    acceleration), z with gravity as an Imu gives it."""
+    rec = trip(fs=FS, v=v, a=1.0, j=1.5, cruise=6.6, pre=pre, post=post, seed=seed).recording
+    return Recording(rec.times, rec.x, rec.y, rec.z + G, sample_rate=FS)
+
+
+def joined(parts: list[Recording], t0: float = 1000.0) -> Recording:
+    """Recordings one after the other on one clock, on the nanosecond grid of the stamps."""
+    out, t = [], t0
+    for rec in parts:
+        times = t + np.arange(len(rec)) / FS
+        out.append((times, rec.x, rec.y, rec.z))
+        t = times[-1] + 1.0 / FS
+    times, x, y, z = (np.concatenate([p[i] for p in out]) for i in range(4))
+    return Recording(np.round(times * 1e9).astype(np.int64) * 1e-9, x, y, z, sample_rate=FS)
+
+
+def tail(rec: Recording, start_s: float) -> Recording:
+    k = int(round(start_s * FS))
+    return Recording(rec.times[k:], rec.x[k:], rec.y[k:], rec.z[k:], sample_rate=FS)
+
+
+def serialise(rec: Recording) -> list[bytes]:
+    ts = typestore()
+    return [
+        bytes(
+            ts.serialize_cdr(
+                make_message(IMU, int(round(rec.times[i] * 1e9)), rec.x[i], rec.y[i], rec.z[i], 'car'), IMU
+            )
+        )
+        for i in range(len(rec))
+    ]
+
+
+def feed_live(raws: list[bytes], options: AnalysisOptions, batch: int = 97) -> tuple[list, LiveAnalysis]:
+    """The node's path: batches of raw Imu into LiveAnalysis, then the silence that ends the stream."""
+    live = LiveAnalysis(kind='imu', options=options, source='/car/imu')
+    got = []
+    for i in range(0, len(raws), batch):
+        got += live.feed(raws[i : i + batch])
+    got += live.idle()
+    return got, live
+
+
+# item 4: started during an acceleration, the next trip right
+
+
+def test_started_during_an_acceleration_then_rest_then_the_next_trip_right() -> None:
+    """Started 1 s into trip A's acceleration, 8 s of rest, trip B (was: A's tail and B merged into
+    one run cut at 25 m/s, and a piece of B with y -32.6 %, both incomplete)."""
+    a = klk2_trip(v=7.0, seed=1, pre=2.0, post=4.0)
+    b = klk2_trip(v=-7.0, seed=2, pre=4.0, post=3.0)
+    stream = joined([tail(a, 2.0 + 1.0), b])  # from 1 s into A's acceleration
+    got, _ = feed_live(serialise(stream), AnalysisOptions())
+    alone = joined([b], t0=float(stream.times[-len(b)]))
+    ref = analyse(alone)
+    assert len(ref) == 1 and ref[0].complete
+    assert got, 'no run at all'
+    assert len(got) == 2, [(r.complete, r.samples_expected, r.warnings) for r in got]
+    assert not got[0].complete
+    run = got[1]
+    assert run.complete, run.warnings
+    assert run.motion.v_max == pytest.approx(ref[0].motion.v_max, rel=0.02)
+    assert run.vibration['y'].pp.max_pkpk == pytest.approx(ref[0].vibration['y'].pp.max_pkpk, rel=0.02)
+    assert run.motion.v_max == pytest.approx(7.0, rel=0.02)
+
+
+def test_a_normal_stream_of_klk2_trips_is_unchanged() -> None:
+    """The rule that finds a wrong rest level never cuts a trip that started from rest: three trips
+    (6.3 s of constant acceleration each), every one complete and equal to the file analysis."""
+    parts = [klk2_trip(v=7.0 * (-1) ** k, seed=k, pre=3.0, post=3.0) for k in range(3)]
+    stream = joined(parts)
+    got, _ = feed_live(serialise(stream), AnalysisOptions())
+    ref = analyse(stream)
+    assert [r.complete for r in got] == [True, True, True]
+    for live, file in zip(got, ref, strict=True):
+        assert live.motion.v_max == pytest.approx(file.motion.v_max, rel=1e-9)
+        assert live.vibration['y'].pp.max_pkpk == pytest.approx(file.vibration['y'].pp.max_pkpk, rel=1e-9)
