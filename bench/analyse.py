@@ -105,8 +105,9 @@ def child(mode: str, bag: str) -> None:
     print(json.dumps({'time': dt, 'runs': runs, 'base_rss_mb': base, 'peak_rss_mb': peak}))
 
 
-LIVE_STILL_S = 0.25
-"""The analyser's still_time: a run can only be declared over this long after the car stops."""
+LIVE_STILL_S = 1.0
+"""The analyser's still_time (config/analyser.yaml, the library's SegmenterOptions.still_s): a run
+can only be declared over this long after the car stops."""
 
 
 class LiveRig:

@@ -43,3 +43,25 @@ def test_a_drifted_yaml_is_noticed(tmp_path, field):
     path = tmp_path / 'optimiser.yaml'
     path.write_text(yaml.safe_dump({'optimiser': {'ros__parameters': p}}))
     assert load_config(path) != OptimiserConfig()
+
+
+ANALYSER_TO_SEGMENTER = {
+    'still_time': 'still_s',
+    'rest_std': 'rest_std',
+    'settle_time': 'settle_s',
+    'confirm_rest_time': 'confirm_rest_s',
+    'jump_time': 'jump_s',
+    'max_speed': 'max_speed',
+}
+"""The analyser's run-detection parameters and the SegmenterOptions fields the node sets from them."""
+
+
+def test_analyser_yaml_detects_runs_as_the_file_analysis():
+    """One rule for live and file analysis (issue 16 item 7: still_time was 0.25 s, still_s 1.0 s)."""
+    from hsehv_analysis.kinematics import SegmenterOptions
+
+    p = _params('hsehv_analysis', 'analyser.yaml', 'analyser')
+    library = SegmenterOptions()
+    assert {name: p[name] for name in ANALYSER_TO_SEGMENTER} == {
+        name: getattr(library, field) for name, field in ANALYSER_TO_SEGMENTER.items()
+    }

@@ -32,8 +32,8 @@ FAST = 5000.0
 Python publishes (the burst test) a keep-last writer can overwrite samples not yet acknowledged on
 a loaded machine; the analyser then says so, but these tests check the exact numbers."""
 
-NODE_OPTIONS = AnalysisOptions(segmenter=SegmenterOptions(still_s=0.25))
-"""The analyser's defaults (config/analyser.yaml): still_time 0.25 s, the rest as SegmenterOptions."""
+NODE_OPTIONS = AnalysisOptions(segmenter=SegmenterOptions())
+"""The analyser's defaults (config/analyser.yaml): those of SegmenterOptions (tests/test_config_files.py)."""
 
 
 # data

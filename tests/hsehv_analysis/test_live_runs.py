@@ -7,6 +7,8 @@ is counted and said (item 9), a stream mixed from two sources is not a ride (ite
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -99,3 +101,45 @@ def test_a_normal_stream_of_klk2_trips_is_unchanged() -> None:
     for live, file in zip(got, ref, strict=True):
         assert live.motion.v_max == pytest.approx(file.motion.v_max, rel=1e-9)
         assert live.vibration['y'].pp.max_pkpk == pytest.approx(file.vibration['y'].pp.max_pkpk, rel=1e-9)
+
+
+# item 7: one rule for live and file analysis
+
+
+def node_defaults() -> AnalysisOptions:
+    """The analyser node's run detection as config/analyser.yaml sets it (the node's mapping)."""
+    import yaml
+
+    from hsehv_analysis.kinematics import SegmenterOptions
+
+    path = Path(__file__).resolve().parents[2] / 'src' / 'hsehv_analysis' / 'config' / 'analyser.yaml'
+    p = yaml.safe_load(path.read_text())['analyser']['ros__parameters']
+    return AnalysisOptions(
+        segmenter=SegmenterOptions(
+            still_s=p['still_time'],
+            rest_std=p['rest_std'],
+            settle_s=p['settle_time'],
+            confirm_rest_s=p['confirm_rest_time'],
+            jump_s=p['jump_time'],
+            max_speed=p['max_speed'],
+        )
+    )
+
+
+def test_one_trip_live_with_the_node_defaults_equals_the_file_analysis() -> None:
+    """The same trip through the node's streaming path (its YAML defaults) and the file analysis
+    (the library defaults): the same run, to the last digit (was: still_time 0.25 s live, 1.0 s in
+    files, so a live run ended earlier and its numbers differed)."""
+    rec = joined([klk2_trip(v=7.0, seed=4, pre=3.0, post=3.0)])
+    got, _ = feed_live(serialise(rec), node_defaults())
+    ref = analyse(rec)
+    assert len(got) == len(ref) == 1
+    a, b = got[0], ref[0]
+    assert a.complete and b.complete
+    assert a.samples_expected == b.samples_expected
+    assert a.boundaries.times == b.boundaries.times
+    for name in ('v_max', 'a_max', 'd_max', 'jerk_max', 'distance', 'duration'):
+        assert getattr(a.motion, name) == getattr(b.motion, name), name
+    for axis in 'xyz':
+        assert a.vibration[axis].pp.max_pkpk == b.vibration[axis].pp.max_pkpk, axis
+        assert a.vibration[axis].pp.a95 == b.vibration[axis].pp.a95, axis

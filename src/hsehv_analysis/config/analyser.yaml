@@ -12,7 +12,7 @@ analyser:
     plateau_fraction: 0.95      # plateau level as a fraction of v_max [1]
     limit_preset: ""            # limit preset name for verdicts (see config/limits.yaml); empty: no verdicts
     timeout: 2.0                # silence that ends a run and starts detection afresh [s]
-    still_time: 0.25            # stillness that ends a run [s]
+    still_time: 1.0             # stillness that ends a run; the library's SegmenterOptions.still_s, as in file analysis [s]
     rest_std: 0.05              # largest z standard deviation (and trend) of a still window [m/s^2]
     settle_time: 0.5            # stillness needed right before a run for it to be complete [s]
     confirm_rest_time: 120.0    # stillness that proves rest after a mid-trip start; longer than any constant-speed phase [s]
