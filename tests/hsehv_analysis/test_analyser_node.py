@@ -395,3 +395,51 @@ def test_clean_stop_on_a_signal_sent_twice(start_node, rclpy_node, imu_link, sig
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
     print(f'stopped {stopped_in:.2f} s after the second signal')
     assert math.isfinite(stopped_in)
+
+
+# issue 16 for this node: drops said, a mixed stream not a ride
+
+
+def test_imu_with_zero_stamps_is_counted_and_said(start_node, rclpy_node, imu_link) -> None:
+    """Imu whose header.stamp is never set (was: no RideQuality and no log line at all)."""
+    pub, got = imu_link
+    rec = trips(1)
+    node = start_node('hsehv_analysis', 'analyser')
+    wait_subscribed(rclpy_node, pub)
+    zero = Recording(0.0 * rec.times[:2000], rec.x[:2000], rec.y[:2000], rec.z[:2000], sample_rate=FS)
+    publish_imu(pub, zero, rate=FAST)
+    said = 'dropped since the last report'
+    out = node.output
+    assert rclpy_node.spin_until(lambda: said in out() and 'no sample analysed' in out(), 60), out()
+    assert not got
+
+
+def test_two_publishers_on_car_imu_is_not_complete(start_node, rclpy_node, imu_link) -> None:
+    """Two sources on car/imu, interleaved (was: 17,180 duplicates dropped, the run still complete)."""
+    from sensor_msgs.msg import Imu
+
+    from hsehv_ros.qos import STREAM_QOS
+
+    pub, got = imu_link
+    other = rclpy_node.create_publisher(Imu, 'car/imu', STREAM_QOS)
+    rec = trips(1)
+    node = start_node('hsehv_analysis', 'analyser', '--ros-args', '-p', 'timeout:=1.0')
+    wait_subscribed(rclpy_node, pub)
+    assert rclpy_node.spin_until(lambda: other.get_subscription_count() > 0, 60)
+    ns = np.round(rec.times * 1e9).astype(np.int64)
+    msg = Imu()
+    start = time.monotonic()
+    for i in range(len(rec)):
+        lag = start + i / FAST - time.monotonic()
+        if lag > 0:
+            time.sleep(lag)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns[i]), 1_000_000_000)
+        msg.linear_acceleration.x, msg.linear_acceleration.z = float(rec.x[i]), float(rec.z[i])
+        msg.linear_acceleration.y = float(rec.y[i])
+        publish(pub, msg)
+        msg.linear_acceleration.y = float(rec.y[i]) * 1.5  # the other car
+        publish(other, msg)
+    assert rclpy_node.spin_until(lambda: bool(got), 60), node.output()
+    assert not any(r.complete for r in got)
+    assert all(any('mixed from two sources' in w for w in r.warnings) for r in got), [r.warnings for r in got]
+    assert rclpy_node.spin_until(lambda: 'mixed from two sources' in node.output(), 30), node.output()

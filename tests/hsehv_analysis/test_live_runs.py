@@ -143,3 +143,88 @@ def test_one_trip_live_with_the_node_defaults_equals_the_file_analysis() -> None
     for axis in 'xyz':
         assert a.vibration[axis].pp.max_pkpk == b.vibration[axis].pp.max_pkpk, axis
         assert a.vibration[axis].pp.a95 == b.vibration[axis].pp.a95, axis
+
+
+# item 9: every dropped input counted and said
+
+
+def test_all_zero_stamps_are_counted_and_said() -> None:
+    """Imu whose header.stamp is never set (was: no RideQuality and not a word)."""
+    rec = joined([klk2_trip(v=7.0, seed=5, pre=3.0, post=3.0)])
+    zero = Recording(np.zeros(len(rec)), rec.x, rec.y, rec.z, sample_rate=FS)
+    got, live = feed_live(serialise(zero), AnalysisOptions())
+    assert got == []
+    assert live.dropped == len(rec) - 1  # the first sample is held as a clock candidate, then dropped
+    report = live.drop_report()
+    assert str(live.dropped) in report and 'repeated or going back' in report, report
+    assert 'no sample analysed' in report, report
+    assert live.drop_report() == ''  # said once per increase
+
+
+CARSTATE_ARRAYS = (
+    'trip_time',
+    'y',
+    'theta',
+    'y_dot',
+    'theta_dot',
+    'y_ddot',
+    'theta_ddot',
+    'floor_acceleration',
+    'car_speed',
+    'car_acceleration',
+)
+
+
+def hostile_carstate(count: int) -> list[bytes]:
+    """CarState blocks of 10 samples with dt = nan, as a hostile peer sends them."""
+    ts = typestore()
+    T = ts.types
+    zero = np.zeros(10)
+    out = []
+    for k in range(count):
+        msg = T['hsehv_msgs/msg/CarState'](
+            header=T['std_msgs/msg/Header'](
+                stamp=T['builtin_interfaces/msg/Time'](sec=100 + k, nanosec=0), frame_id='car'
+            ),
+            trip=1,
+            trip_id=3,
+            trip_samples=10 * count,
+            first_sequence=10 * k,
+            dt=float('nan'),
+            floor_point_offset=0.0,
+            **dict.fromkeys(CARSTATE_ARRAYS, zero),
+            trip_end=False,
+        )
+        out.append(bytes(ts.serialize_cdr(msg, 'hsehv_msgs/msg/CarState')))
+    return out
+
+
+def test_hostile_carstate_blocks_are_counted_and_said() -> None:
+    if 'hsehv_msgs/msg/CarState' not in typestore().types:
+        pytest.skip('hsehv_msgs definitions not found')
+    raws = hostile_carstate(20) + [b'\x00\x01\x00\x00' + b'\xff' * 40]
+    live = LiveAnalysis(kind='car_state', options=AnalysisOptions(), source='/car/state')
+    assert live.feed(raws) == []
+    report = live.drop_report()
+    assert f'{len(raws)} ' in report and 'malformed' in report, report
+
+
+# item 10: a stream mixed from two sources is not a ride
+
+
+def test_two_sources_on_one_topic_is_not_complete() -> None:
+    """Two simulators publishing the same trip on car/imu (was: 17,180 duplicates dropped, and the
+    run still complete)."""
+    one = joined([klk2_trip(v=7.0, seed=6, pre=3.0, post=3.0)])
+    two = joined([klk2_trip(v=7.0, seed=7, pre=3.0, post=3.0)])
+    a, b = serialise(one), serialise(two)
+    mixed = [raw for pair in zip(a, b, strict=True) for raw in pair]
+    got, live = feed_live(mixed, AnalysisOptions())
+    assert got
+    assert live.clock.out_of_order >= len(b) - 1
+    for run in got:
+        assert not run.complete
+        assert any('mixed from two sources' in w for w in run.warnings), run.warnings
+    # one source alone is complete, with the same options
+    alone, _ = feed_live(a, AnalysisOptions())
+    assert [r.complete for r in alone] == [True]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .analysis import AnalysisOptions, RunResult, analyse_segment
+from .analysis import MAX_MISSING_FRACTION, AnalysisOptions, RunResult, analyse_segment
 from .cdr import decode_batch
 from .errors import AnalysisError, ConfigError
 from .kinematics import RunSegmenter, Segment, StreamClock
@@ -278,7 +278,11 @@ class LiveAnalysis:
         self.overflow = 0
         """Messages the intake could not hold (counted by the caller through :meth:`lost`) [1]."""
         self.results = 0
+        self.notices: list[str] = []
+        """Lines for the caller's log: runs that could not be formed or cannot be trusted, and why."""
         self._reported = 0
+        self._off_clock = 0
+        self._said = (0, 0, 0, 0)
         self._waiting: list[tuple[IntArray, FloatArray]] = []
         self._trip: int | None = None
         self._pending_doubt = ''
@@ -296,6 +300,37 @@ class LiveAnalysis:
         return bool(self._waiting) or (
             self.segmenter is not None and (self.segmenter.moving or self.segmenter.settled)
         )
+
+    def drop_report(self) -> str:
+        """One line on the inputs dropped since the last report, with the counts; '' if none.
+
+        The caller says it (throttled: a few seconds apart), so that no dropped input goes unsaid.
+        """
+        now = (self.malformed, self.clock.out_of_order, self.clock.far, self.overflow)
+        new = [a - b for a, b in zip(now, self._said, strict=True)]
+        if not any(new):
+            return ''
+        self._said = now
+        unit = 'blocks or messages' if self.kind == 'car_state' else 'samples or messages'
+        text = (
+            f'{sum(new)} {unit} dropped since the last report ({new[0]} malformed or not finite, '
+            f'{new[1]} with a stamp repeated or going back in time, {new[2]} far from the stream clock, '
+            f'{new[3]} beyond the intake queue); {self.dropped} dropped in all, {self.samples} samples '
+            'analysed'
+        )
+        if new[1] and self.samples == 0:
+            text += (
+                ': no sample analysed, so no run can be formed; stamps that never advance (a source '
+                'that leaves header.stamp at 0) are all dropped'
+            )
+        elif new[0] and self.samples == 0:
+            text += ': no sample analysed, so no run can be formed'
+        return text
+
+    def take_notices(self) -> list[str]:
+        """The notices since the last call (see ``notices``)."""
+        out, self.notices = self.notices, []
+        return out
 
     def lost(self, count: int) -> None:
         """Count messages the intake had to drop (queue full)."""
@@ -332,6 +367,11 @@ class LiveAnalysis:
         """The stream fell silent: finish the run in progress and start afresh with the next data."""
         out: list[RunResult] = []
         if self._waiting and self.segmenter is None and self.fs <= 0:
+            held = sum(s.size for s, _ in self._waiting)
+            self.notices.append(
+                f'stream ended after {held} samples, fewer than the {RATE_SAMPLES} that tell the sample '
+                'rate: nothing analysed'
+            )
             self._waiting = []  # too few samples to tell the rate: nothing to analyse
         if self.segmenter is not None:
             out = self._analyse(self.segmenter.finish())
@@ -431,6 +471,7 @@ class LiveAnalysis:
             try:
                 run = analyse_segment(seg, self.options)
             except AnalysisError as err:
+                self.notices.append(f'run {seg.index} not analysed: {err}')
                 if self.segmenter is not None:
                     self.segmenter.note(f'run {seg.index} before this one not analysed: {err}')
                 continue
@@ -441,6 +482,18 @@ class LiveAnalysis:
                 )
             now = self.dropped
             run.samples_dropped, self._reported = max(0, now - self._reported), now
+            off_now = self.clock.out_of_order + self.clock.far
+            off_clock, self._off_clock = off_now - self._off_clock, off_now
+            if off_clock > MAX_MISSING_FRACTION * max(run.samples_expected, 1):
+                run.complete = False
+                why = (
+                    f'{off_clock} samples off the stream clock (stamps repeated, going back or far) while '
+                    f'run {run.index} was received, more than {MAX_MISSING_FRACTION:.1%} of its '
+                    f'{run.samples_expected}: the stream is mixed from two sources (more than one '
+                    'publisher on the topic?) and is not one ride; run incomplete'
+                )
+                run.warnings.append(why)
+                self.notices.append(why)
             if run.samples_dropped:
                 run.warnings.append(
                     f'{run.samples_dropped} samples dropped while the run was received '

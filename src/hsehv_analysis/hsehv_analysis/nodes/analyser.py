@@ -206,6 +206,9 @@ SPECS = [
 
 MSG_TYPES = {'imu': Imu, 'accel': AccelStamped, 'car_state': CarState}
 
+DROP_REPORT_S = 5.0
+"""Dropped inputs are said at most this often, with their counts since the last line [s]."""
+
 
 def to_msg(run: RunResult, source: str | None = None) -> RideQuality:
     """Convert a library result into hsehv_msgs/RideQuality."""
@@ -436,6 +439,7 @@ class Analyser(Node):
         timeout = float(self.params['timeout'])
         live_period = 1.0 / float(self.params['live_rate'])
         next_live = time.monotonic() + live_period
+        next_drops = time.monotonic()
         while not self.stopping.is_set():
             self.intake.ready.wait(0.05)
             raws, lost = self.intake.swap()
@@ -452,6 +456,13 @@ class Analyser(Node):
                 elif self.live.active and self.intake.silence() > timeout:
                     log.info(f'no samples for {timeout:g} s: ending the run, detection starts afresh')
                     self._completed(self.live.idle())
+                for line in self.live.take_notices():
+                    log.warning(line)
+                if now >= next_drops:
+                    line = self.live.drop_report()
+                    if line:
+                        log.warning(line)
+                        next_drops = now + DROP_REPORT_S
                 if now >= next_live:
                     next_live = now + live_period
                     pp = self.live.live_pkpk(float(self.params['live_window']))
