@@ -443,3 +443,31 @@ def test_two_publishers_on_car_imu_is_not_complete(start_node, rclpy_node, imu_l
     assert not any(r.complete for r in got)
     assert all(any('mixed from two sources' in w for w in r.warnings) for r in got), [r.warnings for r in got]
     assert rclpy_node.spin_until(lambda: 'mixed from two sources' in node.output(), 30), node.output()
+
+
+def test_started_during_an_acceleration_then_the_next_trip_right(start_node, rclpy_node, imu_link) -> None:
+    """Started 1 s into trip A's acceleration, 8 s of rest, trip B, one stream without a silence
+    (was: A's tail and B merged, 25 m/s, and a piece of B with y -32.6 %, both incomplete)."""
+    pub, got = imu_link
+    motion = {'fs': FS, 'v': 7.0, 'a': 1.0, 'j': 1.5, 'cruise': 6.6}  # the simulator's default trip
+    a = trip(pre=2.0, post=4.0, seed=1, **motion).recording
+    b = trip(pre=4.0, post=3.0, seed=2, **{**motion, 'v': -7.0}).recording
+    k = int(3.0 * FS)  # 1 s into A's acceleration
+    t = 100.0 + np.arange(len(a) - k + len(b)) / FS
+    t = np.round(t * 1e9).astype(np.int64) * 1e-9
+    x, y, z = (np.concatenate([getattr(a, c)[k:], getattr(b, c)]) for c in 'xyz')
+    stream = Recording(t, x, y, z + 9.80665, sample_rate=FS)
+    alone = part(stream, len(a) - k)
+    node = start_node('hsehv_analysis', 'analyser')
+    wait_subscribed(rclpy_node, pub)
+    publish_imu(pub, stream, rate=FAST)
+    assert rclpy_node.spin_until(lambda: len(got) >= 2, 120), node.output()
+    ref = analyse(alone, NODE_OPTIONS)[0]
+    assert ref.complete
+    assert not got[0].complete
+    run = got[1]
+    assert run.complete, run.warnings
+    assert run.v_max == pytest.approx(ref.motion.v_max, rel=0.02)
+    assert run.y.max_peak_to_peak == pytest.approx(ref.vibration['y'].pp.max_pkpk, rel=0.02)
+    time.sleep(3.0)  # the silence after B: nothing more
+    assert len(got) == 2
