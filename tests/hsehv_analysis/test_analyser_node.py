@@ -277,7 +277,9 @@ def test_mid_trip_join_then_the_next_trip_right(start_node, rclpy_node, imu_link
     wait_subscribed(rclpy_node, pub)
     publish_imu(pub, part(rec, 3300, split), rate=FAST)  # from inside the acceleration of trip 1
     # the simulator falls silent between trips: after its timeout (1 s) the analyser reports the run
-    assert rclpy_node.spin_until(lambda: bool(got), 60), node.output()
+    # (or has reported it already: it sees the rest level was wrong at trip 1's deceleration) and
+    # starts afresh
+    assert rclpy_node.spin_until(lambda: bool(got) and 'no samples for' in node.output(), 60), node.output()
     publish_imu(pub, part(rec, split), rate=FAST)
     assert rclpy_node.spin_until(lambda: len(got) >= 2, 60), node.output()
     assert not got[0].complete

@@ -423,9 +423,26 @@ def test_second_publisher_on_the_streams_is_warned(start_node, rclpy_node):
     rails = [start_node('hsehv_sim', 'rail_profile', *ros_args('auto_start:=false')) for _ in range(2)]
     for node in sims:  # each warning when discovery brings the second publisher, in any order
         for topic in ('/car/imu', '/shoe_excitation'):
-            seen = rclpy_node.spin_until(lambda n=node, t=topic: f'2 publishers on {t}' in n.output(), 30.0)
+            seen = rclpy_node.spin_until(lambda n=node, t=topic: f'2 publishers on {t}' in n.output(), 120.0)
             assert seen, node.output()
     for node in rails:
-        assert rclpy_node.spin_until(lambda n=node: '2 publishers on /shoe_excitation' in n.output(), 30.0), (
-            node.output()
-        )
+        said = '2 publishers on /shoe_excitation'
+        assert rclpy_node.spin_until(lambda n=node, s=said: s in n.output(), 120.0), node.output()
+
+
+def test_restarted_rail_profile_is_not_a_second_publisher(start_node, rclpy_node):
+    """A rail_profile killed and started again: one publisher, the dead one on the books until its
+    DDS lease ends (was: '2 publishers on /shoe_excitation' from the simulator and the new one)."""
+    sim = start_node('hsehv_sim', 'simulator')
+    first = start_node('hsehv_sim', 'rail_profile', *ros_args('auto_start:=false'))
+    assert rclpy_node.spin_until(lambda: rclpy_node.count_publishers('/shoe_excitation') == 1, 60.0)
+    time.sleep(1.0)  # the simulator's graph check sees it too
+    first.proc.kill()  # SIGKILL: no goodbye on the graph
+    first.proc.wait()
+    second = start_node('hsehv_sim', 'rail_profile', *ros_args('auto_start:=false'))
+    assert rclpy_node.spin_until(lambda: rclpy_node.count_publishers('/shoe_excitation') == 2, 60.0)
+    # two on the books until the lease of the killed one ends, then one
+    assert rclpy_node.spin_until(lambda: rclpy_node.count_publishers('/shoe_excitation') == 1, 90.0)
+    time.sleep(2.0)
+    for node in (sim, second):
+        assert 'publishers on /shoe_excitation' not in node.output(), node.output()

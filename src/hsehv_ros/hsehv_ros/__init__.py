@@ -5,4 +5,5 @@
 - :mod:`hsehv_ros.qos`: the QoS of the hsehv data streams.
 - :mod:`hsehv_ros.stamps`: ``builtin_interfaces/Time`` from and to seconds and integer nanoseconds.
 - :mod:`hsehv_ros.paths`: installed share files and checks on paths named in requests.
+- :mod:`hsehv_ros.graph`: a second publisher on a topic, said once it outlives a dead one's DDS lease.
 """

@@ -22,6 +22,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from hsehv_ros.entry import run
+from hsehv_ros.graph import PublisherWatch
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
 from hsehv_ros.qos import STREAM_QOS
@@ -288,7 +289,7 @@ class RailProfileNode(Node):
         self.wait_since = time.monotonic()
         self.wait_logged = False
         self.settle_until = None
-        self.publishers_seen = 1
+        self.publishers_seen = PublisherWatch()
         self.timer = self.create_timer(TICK, self._on_tick)
         self.create_timer(GRAPH_PERIOD, self._check_graph)
 
@@ -395,13 +396,13 @@ class RailProfileNode(Node):
         self.start_trip()
 
     def _check_graph(self) -> None:
-        n = self.count_publishers(self.publisher.topic_name)
-        if n > 1 and n != self.publishers_seen:
+        topic = self.publisher.topic_name
+        n = self.publishers_seen.update(topic, self.count_publishers(topic))
+        if n:
             self.get_logger().warning(
                 f'{n} publishers on {self.publisher.topic_name}: another rail_profile (or a bag replay) '
                 'publishes there too, and a simulator would mix the two excitation streams'
             )
-        self.publishers_seen = n
 
     # -- publishing -------------------------------------------------------------------------------
     def _on_tick(self) -> None:

@@ -24,6 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from hsehv_ros.entry import run
+from hsehv_ros.graph import PublisherWatch
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
@@ -105,7 +106,7 @@ class SimulatorNode(Node):
             'trips': 0,
             'incomplete': 0,
         }
-        self.publishers_seen: dict[str, int] = {}
+        self.publishers_seen = PublisherWatch()
         self.create_timer(GRAPH_PERIOD, self._check_graph)
         car = car_from(self.params.values)
         self.get_logger().info(f'design {car.as_dict()}; applies to each trip from its first sample')
@@ -297,13 +298,12 @@ class SimulatorNode(Node):
             (self.state_pub.topic_name, 'another simulator (or a bag replay)'),
             (self.sub.topic_name, 'another rail_profile (or a bag replay)'),
         ):
-            n = self.count_publishers(topic)
-            if n > 1 and n != self.publishers_seen.get(topic, 1):
+            n = self.publishers_seen.update(topic, self.count_publishers(topic))
+            if n:
                 self.get_logger().warning(
                     f'{n} publishers on {topic}: {what} publishes there too; '
                     'subscribers would mix the streams'
                 )
-            self.publishers_seen[topic] = n
 
 
 def main(args=None):
