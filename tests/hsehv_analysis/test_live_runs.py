@@ -228,3 +228,33 @@ def test_two_sources_on_one_topic_is_not_complete() -> None:
     # one source alone is complete, with the same options
     alone, _ = feed_live(a, AnalysisOptions())
     assert [r.complete for r in alone] == [True]
+
+
+def test_two_carstate_sources_switching_trips_are_said() -> None:
+    """Two simulators on car/state, each on its own trip: every block switches trip_id, so no run can
+    be formed (was: not a word)."""
+    if 'hsehv_msgs/msg/CarState' not in typestore().types:
+        pytest.skip('hsehv_msgs definitions not found')
+    ts = typestore()
+    T = ts.types
+    raws = []
+    for k in range(200):
+        for trip_id in (11, 12):
+            msg = T['hsehv_msgs/msg/CarState'](
+                header=T['std_msgs/msg/Header'](
+                    stamp=T['builtin_interfaces/msg/Time'](sec=100, nanosec=10_000_000 * k), frame_id='car'
+                ),
+                trip=1,
+                trip_id=trip_id,
+                trip_samples=2000,
+                first_sequence=10 * k,
+                dt=1e-3,
+                floor_point_offset=0.0,
+                **dict.fromkeys(CARSTATE_ARRAYS, np.zeros(10)),
+                trip_end=False,
+            )
+            raws.append(bytes(ts.serialize_cdr(msg, 'hsehv_msgs/msg/CarState')))
+    live = LiveAnalysis(kind='car_state', options=AnalysisOptions(), source='/car/state')
+    assert live.feed(raws) + live.idle() == []
+    report = live.drop_report()
+    assert 'earlier trip_id' in report and 'two sources' in report, report

@@ -282,7 +282,10 @@ class LiveAnalysis:
         """Lines for the caller's log: runs that could not be formed or cannot be trusted, and why."""
         self._reported = 0
         self._off_clock = 0
-        self._said = (0, 0, 0, 0)
+        self._said = (0, 0, 0, 0, 0)
+        self.trip_returns = 0
+        """CarState blocks whose trip_id went back to one of the last few trips (two sources) [1]."""
+        self._recent_trips: deque[int] = deque(maxlen=8)
         self._waiting: list[tuple[IntArray, FloatArray]] = []
         self._trip: int | None = None
         self._pending_doubt = ''
@@ -306,18 +309,23 @@ class LiveAnalysis:
 
         The caller says it (throttled: a few seconds apart), so that no dropped input goes unsaid.
         """
-        now = (self.malformed, self.clock.out_of_order, self.clock.far, self.overflow)
+        now = (self.malformed, self.clock.out_of_order, self.clock.far, self.overflow, self.trip_returns)
         new = [a - b for a, b in zip(now, self._said, strict=True)]
         if not any(new):
             return ''
         self._said = now
-        unit = 'blocks or messages' if self.kind == 'car_state' else 'samples or messages'
+        unit = 'CarState blocks' if self.kind == 'car_state' else 'samples'
         text = (
-            f'{sum(new)} {unit} dropped since the last report ({new[0]} malformed or not finite, '
-            f'{new[1]} with a stamp repeated or going back in time, {new[2]} far from the stream clock, '
-            f'{new[3]} beyond the intake queue); {self.dropped} dropped in all, {self.samples} samples '
-            'analysed'
+            f'{sum(new[:4])} inputs dropped since the last report ({new[0]} {unit} malformed or not '
+            f'finite, {new[1]} samples with a stamp repeated or going back in time, {new[2]} samples far '
+            f'from the stream clock, {new[3]} messages beyond the intake queue); {self.dropped} dropped '
+            f'in all, {self.samples} samples analysed'
         )
+        if new[4]:
+            text += (
+                f'; {new[4]} CarState blocks went back to an earlier trip_id (two sources on the topic? '
+                'each switch starts detection afresh, so no run can be formed)'
+            )
         if new[1] and self.samples == 0:
             text += (
                 ': no sample analysed, so no run can be formed; stamps that never advance (a source '
@@ -423,6 +431,10 @@ class LiveAnalysis:
 
     def _new_trip(self, trip: int, first: int, samples: int) -> list[RunResult]:
         out: list[RunResult] = []
+        if trip in self._recent_trips:
+            self.trip_returns += 1
+        if self._trip is not None:
+            self._recent_trips.append(self._trip)
         if self._trip is not None and self.segmenter is not None:
             out = self._analyse(self.segmenter.finish())
             self.segmenter.reset()
