@@ -18,8 +18,8 @@ it sees lift-like motion before the first still window (an analyser started mid-
 after it are reported incomplete until a still stretch of ``confirm_rest_s`` (longer than any
 constant-speed phase) proves the car at rest. If the first still window is a constant acceleration
 (started during one), the trip's constant speed, deceleration and rest all speed the car up as seen
-from that level; a still stretch speeding it up ``SECOND_ACCEL_RATIO`` times harder than the run's
-first one (no lift trip does that) cuts the run, and the first still stretch after it (the rest at
+from that level; a still stretch speeding it up ``SECOND_ACCEL_RATIO`` times harder than any before
+it in the run (no lift trip does that) cuts the run, and the first still stretch after it (the rest at
 the end of that trip) is the new rest level. A run is cut, and reported incomplete, at a time
 jump of more than ``jump_s``, when its velocity exceeds ``max_speed`` (the rest level was wrong),
 when it stays still for ``confirm_rest_s`` without coming back to zero velocity, after
@@ -160,9 +160,9 @@ HANDLING_ONSET_S = 1.0
 """A run cut by sensor handling within this time of its trigger is no run: it is skipped [s]."""
 
 SECOND_ACCEL_RATIO = 1.5
-"""A lift speeds up once per trip: from rest, at one constant acceleration. A still stretch in a run
+"""A lift speeds up once per trip: from rest, at one constant acceleration. A still window in a run
 that speeds the car up (offset from the rest level in the direction of the velocity) more than this
-many times harder than the run's first such stretch proves the rest level wrong: the data started
+many times harder than every such window before it in the run proves the rest level wrong: the data started
 during an acceleration, and the first stretch was the trip's constant speed or rest [1]."""
 
 _END, _FINISH, _JUMP, _SPEED, _STEADY, _MAX_RUN, _HANDLING, _TWICE = (
@@ -319,7 +319,8 @@ class RunSegmenter:
         self._cursor = 0
         self._trigger = 0
         self._pre_roll = 0
-        self._accel_off: float | None = None
+        self._accel_sign = 0.0
+        self._accel_max = 0.0
         self._twice = (0.0, 0.0)
         self._skip_still = False
         self._cut_note = ''
@@ -469,7 +470,7 @@ class RunSegmenter:
         self._z_prev = float(self._rest[2])
         self._run_baseline = self.baseline
         self._trigger = trigger
-        self._accel_off = None
+        self._accel_sign, self._accel_max = 0.0, 0.0
         self._run_carried = self._carry_notes
         self._carry_notes = []
         notes = list(self._run_carried)
@@ -524,9 +525,11 @@ class RunSegmenter:
         off = c.means[2][pos:stop_limit] - rest_z
         speeding = c.still[pos:stop_limit] & (np.abs(off) > o.threshold) & (np.sign(off) == np.sign(v))
         hits = np.flatnonzero(speeding)
-        ref = self._accel_off if self._accel_off is not None else (float(off[hits[0]]) if hits.size else 0.0)
-        harder = (np.sign(off) == math.copysign(1.0, ref)) & (np.abs(off) > SECOND_ACCEL_RATIO * abs(ref))
-        twice = speeding & harder
+        sign = self._accel_sign or (float(np.sign(off[hits[0]])) if hits.size else 0.0)
+        mag = np.where(speeding & (np.sign(off) == sign), np.abs(off), 0.0)
+        # the hardest such stretch before each sample: a gradual jerk never doubles it at once
+        before = np.maximum.accumulate(np.concatenate([[self._accel_max], mag[:-1]]))
+        twice = (mag > 0) & (before > 0) & (mag > SECOND_ACCEL_RATIO * before)
         # length of the run of consecutive quiet samples ending at each index, with carry
         idx = np.arange(quiet.size)
         last_loud = np.maximum.accumulate(np.where(~quiet, idx, -1))
@@ -545,10 +548,11 @@ class RunSegmenter:
         if kind == _HANDLING:
             end = first[kind]  # the handled samples are not part of the run
         self._cursor = c.base + pos + end
-        if self._accel_off is None and hits.size and hits[0] < end:
-            self._accel_off = ref
+        if hits.size and hits[0] < end:
+            self._accel_sign = sign
+            self._accel_max = max(self._accel_max, float(np.max(mag[:end])))
         if kind == _TWICE:
-            self._twice = (float(off[end - 1]), ref)
+            self._twice = (float(off[end - 1]), sign * float(before[end - 1]))
         if end:
             self._peak_v = max(self._peak_v, float(peak[end - 1]))
             self._v = float(v[end - 1])
