@@ -32,8 +32,8 @@ FAST = 5000.0
 Python publishes (the burst test) a keep-last writer can overwrite samples not yet acknowledged on
 a loaded machine; the analyser then says so, but these tests check the exact numbers."""
 
-NODE_OPTIONS = AnalysisOptions(segmenter=SegmenterOptions(still_s=0.25))
-"""The analyser's defaults (config/analyser.yaml): still_time 0.25 s, the rest as SegmenterOptions."""
+NODE_OPTIONS = AnalysisOptions(segmenter=SegmenterOptions())
+"""The analyser's defaults (config/analyser.yaml): those of SegmenterOptions (tests/test_config_files.py)."""
 
 
 # data
@@ -277,7 +277,9 @@ def test_mid_trip_join_then_the_next_trip_right(start_node, rclpy_node, imu_link
     wait_subscribed(rclpy_node, pub)
     publish_imu(pub, part(rec, 3300, split), rate=FAST)  # from inside the acceleration of trip 1
     # the simulator falls silent between trips: after its timeout (1 s) the analyser reports the run
-    assert rclpy_node.spin_until(lambda: bool(got), 60), node.output()
+    # (or has reported it already: it sees the rest level was wrong at trip 1's deceleration) and
+    # starts afresh
+    assert rclpy_node.spin_until(lambda: bool(got) and 'no samples for' in node.output(), 60), node.output()
     publish_imu(pub, part(rec, split), rate=FAST)
     assert rclpy_node.spin_until(lambda: len(got) >= 2, 60), node.output()
     assert not got[0].complete
@@ -395,3 +397,79 @@ def test_clean_stop_on_a_signal_sent_twice(start_node, rclpy_node, imu_link, sig
     assert 'Traceback' not in out and 'RuntimeError' not in out, out
     print(f'stopped {stopped_in:.2f} s after the second signal')
     assert math.isfinite(stopped_in)
+
+
+# issue 16 for this node: drops said, a mixed stream not a ride
+
+
+def test_imu_with_zero_stamps_is_counted_and_said(start_node, rclpy_node, imu_link) -> None:
+    """Imu whose header.stamp is never set (was: no RideQuality and no log line at all)."""
+    pub, got = imu_link
+    rec = trips(1)
+    node = start_node('hsehv_analysis', 'analyser')
+    wait_subscribed(rclpy_node, pub)
+    zero = Recording(0.0 * rec.times[:2000], rec.x[:2000], rec.y[:2000], rec.z[:2000], sample_rate=FS)
+    publish_imu(pub, zero, rate=FAST)
+    said = 'dropped since the last report'
+    out = node.output
+    assert rclpy_node.spin_until(lambda: said in out() and 'no sample analysed' in out(), 60), out()
+    assert not got
+
+
+def test_two_publishers_on_car_imu_is_not_complete(start_node, rclpy_node, imu_link) -> None:
+    """Two sources on car/imu, interleaved (was: 17,180 duplicates dropped, the run still complete)."""
+    from sensor_msgs.msg import Imu
+
+    from hsehv_ros.qos import STREAM_QOS
+
+    pub, got = imu_link
+    other = rclpy_node.create_publisher(Imu, 'car/imu', STREAM_QOS)
+    rec = trips(1)
+    node = start_node('hsehv_analysis', 'analyser', '--ros-args', '-p', 'timeout:=1.0')
+    wait_subscribed(rclpy_node, pub)
+    assert rclpy_node.spin_until(lambda: other.get_subscription_count() > 0, 60)
+    ns = np.round(rec.times * 1e9).astype(np.int64)
+    msg = Imu()
+    start = time.monotonic()
+    for i in range(len(rec)):
+        lag = start + i / FAST - time.monotonic()
+        if lag > 0:
+            time.sleep(lag)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(ns[i]), 1_000_000_000)
+        msg.linear_acceleration.x, msg.linear_acceleration.z = float(rec.x[i]), float(rec.z[i])
+        msg.linear_acceleration.y = float(rec.y[i])
+        publish(pub, msg)
+        msg.linear_acceleration.y = float(rec.y[i]) * 1.5  # the other car
+        publish(other, msg)
+    assert rclpy_node.spin_until(lambda: bool(got), 60), node.output()
+    assert not any(r.complete for r in got)
+    assert all(any('mixed from two sources' in w for w in r.warnings) for r in got), [r.warnings for r in got]
+    assert rclpy_node.spin_until(lambda: 'mixed from two sources' in node.output(), 30), node.output()
+
+
+def test_started_during_an_acceleration_then_the_next_trip_right(start_node, rclpy_node, imu_link) -> None:
+    """Started 1 s into trip A's acceleration, 8 s of rest, trip B, one stream without a silence
+    (was: A's tail and B merged, 25 m/s, and a piece of B with y -32.6 %, both incomplete)."""
+    pub, got = imu_link
+    motion = {'fs': FS, 'v': 7.0, 'a': 1.0, 'j': 1.5, 'cruise': 6.6}  # the simulator's default trip
+    a = trip(pre=2.0, post=4.0, seed=1, **motion).recording
+    b = trip(pre=4.0, post=3.0, seed=2, **{**motion, 'v': -7.0}).recording
+    k = int(3.0 * FS)  # 1 s into A's acceleration
+    t = 100.0 + np.arange(len(a) - k + len(b)) / FS
+    t = np.round(t * 1e9).astype(np.int64) * 1e-9
+    x, y, z = (np.concatenate([getattr(a, c)[k:], getattr(b, c)]) for c in 'xyz')
+    stream = Recording(t, x, y, z + 9.80665, sample_rate=FS)
+    alone = part(stream, len(a) - k)
+    node = start_node('hsehv_analysis', 'analyser')
+    wait_subscribed(rclpy_node, pub)
+    publish_imu(pub, stream, rate=FAST)
+    assert rclpy_node.spin_until(lambda: len(got) >= 2, 120), node.output()
+    ref = analyse(alone, NODE_OPTIONS)[0]
+    assert ref.complete
+    assert not got[0].complete
+    run = got[1]
+    assert run.complete, run.warnings
+    assert run.v_max == pytest.approx(ref.motion.v_max, rel=0.02)
+    assert run.y.max_peak_to_peak == pytest.approx(ref.vibration['y'].pp.max_pkpk, rel=0.02)
+    time.sleep(3.0)  # the silence after B: nothing more
+    assert len(got) == 2

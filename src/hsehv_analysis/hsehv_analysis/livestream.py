@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .analysis import AnalysisOptions, RunResult, analyse_segment
+from .analysis import MAX_MISSING_FRACTION, AnalysisOptions, RunResult, analyse_segment
 from .cdr import decode_batch
 from .errors import AnalysisError, ConfigError
 from .kinematics import RunSegmenter, Segment, StreamClock
@@ -278,7 +278,14 @@ class LiveAnalysis:
         self.overflow = 0
         """Messages the intake could not hold (counted by the caller through :meth:`lost`) [1]."""
         self.results = 0
+        self.notices: list[str] = []
+        """Lines for the caller's log: runs that could not be formed or cannot be trusted, and why."""
         self._reported = 0
+        self._off_clock = 0
+        self._said = (0, 0, 0, 0, 0)
+        self.trip_returns = 0
+        """CarState blocks whose trip_id went back to one of the last few trips (two sources) [1]."""
+        self._recent_trips: deque[int] = deque(maxlen=8)
         self._waiting: list[tuple[IntArray, FloatArray]] = []
         self._trip: int | None = None
         self._pending_doubt = ''
@@ -296,6 +303,42 @@ class LiveAnalysis:
         return bool(self._waiting) or (
             self.segmenter is not None and (self.segmenter.moving or self.segmenter.settled)
         )
+
+    def drop_report(self) -> str:
+        """One line on the inputs dropped since the last report, with the counts; '' if none.
+
+        The caller says it (throttled: a few seconds apart), so that no dropped input goes unsaid.
+        """
+        now = (self.malformed, self.clock.out_of_order, self.clock.far, self.overflow, self.trip_returns)
+        new = [a - b for a, b in zip(now, self._said, strict=True)]
+        if not any(new):
+            return ''
+        self._said = now
+        unit = 'CarState blocks' if self.kind == 'car_state' else 'samples'
+        text = (
+            f'{sum(new[:4])} inputs dropped since the last report ({new[0]} {unit} malformed or not '
+            f'finite, {new[1]} samples with a stamp repeated or going back in time, {new[2]} samples far '
+            f'from the stream clock, {new[3]} messages beyond the intake queue); {self.dropped} dropped '
+            f'in all, {self.samples} samples analysed'
+        )
+        if new[4]:
+            text += (
+                f'; {new[4]} CarState blocks went back to an earlier trip_id (two sources on the topic? '
+                'each switch starts detection afresh, so no run can be formed)'
+            )
+        if new[1] and self.samples == 0:
+            text += (
+                ': no sample analysed, so no run can be formed; stamps that never advance (a source '
+                'that leaves header.stamp at 0) are all dropped'
+            )
+        elif new[0] and self.samples == 0:
+            text += ': no sample analysed, so no run can be formed'
+        return text
+
+    def take_notices(self) -> list[str]:
+        """The notices since the last call (see ``notices``)."""
+        out, self.notices = self.notices, []
+        return out
 
     def lost(self, count: int) -> None:
         """Count messages the intake had to drop (queue full)."""
@@ -332,6 +375,11 @@ class LiveAnalysis:
         """The stream fell silent: finish the run in progress and start afresh with the next data."""
         out: list[RunResult] = []
         if self._waiting and self.segmenter is None and self.fs <= 0:
+            held = sum(s.size for s, _ in self._waiting)
+            self.notices.append(
+                f'stream ended after {held} samples, fewer than the {RATE_SAMPLES} that tell the sample '
+                'rate: nothing analysed'
+            )
             self._waiting = []  # too few samples to tell the rate: nothing to analyse
         if self.segmenter is not None:
             out = self._analyse(self.segmenter.finish())
@@ -383,6 +431,10 @@ class LiveAnalysis:
 
     def _new_trip(self, trip: int, first: int, samples: int) -> list[RunResult]:
         out: list[RunResult] = []
+        if trip in self._recent_trips:
+            self.trip_returns += 1
+        if self._trip is not None:
+            self._recent_trips.append(self._trip)
         if self._trip is not None and self.segmenter is not None:
             out = self._analyse(self.segmenter.finish())
             self.segmenter.reset()
@@ -431,6 +483,7 @@ class LiveAnalysis:
             try:
                 run = analyse_segment(seg, self.options)
             except AnalysisError as err:
+                self.notices.append(f'run {seg.index} not analysed: {err}')
                 if self.segmenter is not None:
                     self.segmenter.note(f'run {seg.index} before this one not analysed: {err}')
                 continue
@@ -441,6 +494,18 @@ class LiveAnalysis:
                 )
             now = self.dropped
             run.samples_dropped, self._reported = max(0, now - self._reported), now
+            off_now = self.clock.out_of_order + self.clock.far
+            off_clock, self._off_clock = off_now - self._off_clock, off_now
+            if off_clock > MAX_MISSING_FRACTION * max(run.samples_expected, 1):
+                run.complete = False
+                why = (
+                    f'{off_clock} samples off the stream clock (stamps repeated, going back or far) while '
+                    f'run {run.index} was received, more than {MAX_MISSING_FRACTION:.1%} of its '
+                    f'{run.samples_expected}: the stream is mixed from two sources (more than one '
+                    'publisher on the topic?) and is not one ride; run incomplete'
+                )
+                run.warnings.append(why)
+                self.notices.append(why)
             if run.samples_dropped:
                 run.warnings.append(
                     f'{run.samples_dropped} samples dropped while the run was received '
