@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / 'src' / 'hsehv_analysis'
-sys.path.insert(0, str(SRC))
+sys.path[:0] = [str(SRC), str(SRC.parent / 'hsehv_core')]
 
 
 def generate(path: Path, hours: float, trips: int, fs: float) -> tuple[int, float]:

@@ -40,7 +40,7 @@ print("RESULT", rss, rc, time.perf_counter() - t0, file=sys.stderr)
 
 
 def write_csv(path: Path, rows: int) -> int:
-    sys.path.insert(0, str(SRC))
+    sys.path[:0] = [str(SRC), str(SRC.parent / 'hsehv_core')]
     import numpy as np
 
     from hsehv_analysis.synthetic import trip
@@ -61,7 +61,7 @@ def write_csv(path: Path, rows: int) -> int:
 
 
 def child(arg: str) -> tuple[float, int, float, str]:
-    env = {'PYTHONPATH': str(SRC), 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
+    env = {'PYTHONPATH': f'{SRC}:{SRC.parent / "hsehv_core"}', 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
     out = subprocess.run(
         [sys.executable, '-c', CHILD, arg], capture_output=True, text=True, env=env, check=False
     )

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ('hsehv_sim', 'hsehv_analysis'):
+for pkg in ('hsehv_core', 'hsehv_sim', 'hsehv_analysis'):
     sys.path.insert(0, str(ROOT / 'src' / pkg))
 
 import numpy as np  # noqa: E402

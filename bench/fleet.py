@@ -36,7 +36,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for _p in ('hsehv_analysis', 'hsehv_sim', 'hsehv_opt'):
+for _p in ('hsehv_core', 'hsehv_analysis', 'hsehv_sim', 'hsehv_opt'):
     sys.path.insert(0, str(ROOT / 'src' / _p))
 # Worker processes of the LocalCluster import the packages from the same sources.
 os.environ['PYTHONPATH'] = os.pathsep.join(
@@ -157,7 +157,7 @@ def main() -> int:
     args = ap.parse_args()
     n_files = args.files or (100 if args.quick else 1000)
     n_designs = args.designs or (100_000 if args.quick else 1_000_000)
-    from hsehv_analysis.fleet import dask_client
+    from hsehv_core.cluster import dask_client
 
     out: dict[str, object] = {'cores': len(os.sched_getaffinity(0)),
                               'load_before': round(os.getloadavg()[0], 2)}

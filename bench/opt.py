@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for sub in ('hsehv_opt', 'hsehv_sim', 'hsehv_analysis'):
+for sub in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'):
     sys.path.insert(0, str(ROOT / 'src' / sub))
 
 import numpy as np  # noqa: E402

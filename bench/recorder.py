@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / 'src' / 'hsehv_analysis'))
+sys.path[:0] = [str(REPO / 'src' / 'hsehv_analysis'), str(REPO / 'src' / 'hsehv_core')]
 
 
 def exe(package: str, name: str) -> str:

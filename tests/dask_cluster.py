@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
-SRC = [REPO / 'src' / p for p in ('hsehv_analysis', 'hsehv_sim', 'hsehv_opt')] + [REPO / 'tests']
+SRC = [REPO / 'src' / p for p in ('hsehv_core', 'hsehv_analysis', 'hsehv_sim', 'hsehv_opt')]
+SRC.append(REPO / 'tests')
 DASK = Path(sys.executable).parent / 'dask'
 
 

@@ -14,9 +14,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 PACKAGES_OF = {
-    'hsehv_analysis': ('hsehv_analysis',),
-    'hsehv_sim': ('hsehv_sim',),
-    'hsehv_opt': ('hsehv_opt', 'hsehv_sim', 'hsehv_analysis'),
+    'hsehv_analysis': ('hsehv_core', 'hsehv_analysis'),
+    'hsehv_sim': ('hsehv_core', 'hsehv_sim'),
+    'hsehv_opt': ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'),
 }
 """The source packages a command's process sees: its own and what it depends on, nothing more (so a
 test also fails when a module imports a package it must not need)."""

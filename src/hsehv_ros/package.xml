@@ -7,6 +7,7 @@
   <maintainer email="maintainers@hsehv.org">hsehv maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hsehv_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

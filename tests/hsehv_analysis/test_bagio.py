@@ -21,6 +21,8 @@ from hsehv_analysis.synthetic import trip
 from hsehv_analysis.typestore import ACCEL, CARSTATE, IMU, make_message, typestore
 
 REPO = Path(__file__).resolve().parents[2]
+LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+"""PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 REALDATA = (REPO / '..' / 'shared' / 'data' / 'realdata').resolve()
 
 
@@ -279,7 +281,7 @@ def test_cli_on_every_real_bag_no_traceback() -> None:
     import subprocess
     import sys
 
-    env = {'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis'), 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
+    env = {'PYTHONPATH': LIB_PATH, 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
     for path in _all_real_bags():
         out = subprocess.run(
             [sys.executable, '-m', 'hsehv_analysis', str(path)],
@@ -385,7 +387,7 @@ def test_crashed_sqlite3_with_write_ahead_log_read_then_repaired(tmp_path: Path)
         capture_output=True,
         text=True,
         timeout=120,
-        env={'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis'), 'PATH': '/usr/bin:/bin'},
+        env={'PYTHONPATH': LIB_PATH, 'PATH': '/usr/bin:/bin'},
     )
     assert out.returncode == -9, out.stderr
     flushed = int(out.stdout)
@@ -428,7 +430,7 @@ def test_repair_cli_refuses_what_it_cannot_repair_in_one_line(tmp_path: Path, ca
         capture_output=True,
         text=True,
         timeout=60,
-        env={'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis'), 'PATH': '/usr/bin:/bin'},
+        env={'PYTHONPATH': LIB_PATH, 'PATH': '/usr/bin:/bin'},
     )
     assert out.returncode == 2, out.stdout
     lines = out.stderr.strip().splitlines()
@@ -486,7 +488,7 @@ def test_bag_writer_on_a_full_disk_closes_with_what_fitted(tmp_path: Path, stora
         capture_output=True,
         text=True,
         timeout=120,
-        env={'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis'), 'PATH': '/usr/bin:/bin'},
+        env={'PYTHONPATH': LIB_PATH, 'PATH': '/usr/bin:/bin'},
     )
     if out.returncode == 99 or 'unshare' in out.stderr:
         pytest.skip(f'no private mount namespace with tmpfs here: {out.stderr.strip()[:80]}')

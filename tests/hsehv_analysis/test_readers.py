@@ -16,6 +16,8 @@ from hsehv_analysis.synthetic import trip
 
 pytestmark = pytest.mark.slow  # the command line as a process (seconds each); make check skips them
 REPO = Path(__file__).resolve().parents[2]
+LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+"""PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 REAL = (REPO / '..' / 'shared' / 'data' / 'realdata' / 'elevator').resolve()
 G0 = 9.80665
 
@@ -239,7 +241,7 @@ def test_csv_read_in_bounded_memory(tmp_path: Path) -> None:
         'hwm = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")][0].split()[1]\n'
         'print("RSS", hwm, rc, file=sys.stderr)\n'
     )
-    env = {'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis'), 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
+    env = {'PYTHONPATH': LIB_PATH, 'PATH': '/usr/bin:/bin', 'MPLBACKEND': 'Agg'}
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, env=env, timeout=900)
     rss_line = [ln for ln in out.stderr.splitlines() if ln.startswith('RSS')][-1]
     _, kb, rc = rss_line.split()

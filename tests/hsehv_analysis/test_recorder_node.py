@@ -21,6 +21,8 @@ from hsehv_analysis.bagreader import BagSource
 from hsehv_analysis.repair import REPAIR_COMMAND
 
 REPO = Path(__file__).resolve().parents[2]
+LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+"""PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 
 pytestmark = [pytest.mark.ros]
 
@@ -182,7 +184,7 @@ def test_sigkill_mid_trip_bag_read_then_repaired(
         capture_output=True,
         text=True,
         timeout=120,
-        env={**os.environ, 'PYTHONPATH': str(REPO / 'src' / 'hsehv_analysis')},
+        env={**os.environ, 'PYTHONPATH': LIB_PATH},
     )
     assert cli.returncode == 0, cli.stderr
     assert f'{kept} messages' in _one_line(cli.stdout)

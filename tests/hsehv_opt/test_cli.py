@@ -45,7 +45,8 @@ def test_argparse_errors_exit_2():
         text=True,
         cwd=ROOT,
         env={
-            'PYTHONPATH': ':'.join(f'{ROOT}/src/{p}' for p in ('hsehv_opt', 'hsehv_sim', 'hsehv_analysis')),
+            'PYTHONPATH': ':'.join(
+                f'{ROOT}/src/{p}' for p in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis')),
             'PATH': '/usr/bin:/bin',
         },
     )

@@ -6,7 +6,6 @@ SI units throughout (m/s^2, m/s, m, s); mg only in reports (1 mg = 9.80665e-3 m/
 
 from __future__ import annotations
 
-MG = 9.80665e-3
-"""One milli-g in m/s^2."""
+from hsehv_core.units import MG  # documented here (docs/development.md); defined in hsehv_core
 
 __all__ = ['MG']

@@ -12,9 +12,10 @@ import math
 import sys
 from typing import Any
 
+from hsehv_core.cliargs import OneLineParser, finite
+
 from .analysis import AnalysisOptions
 from .boundaries import MODES, BoundaryOptions
-from .cliargs import OneLineParser, finite
 from .diagnose import add_diagnosis_arguments, diagnose_file, diagnosis_options, finish_diagnosis
 from .errors import AnalysisError, ConfigError
 from .files import FileOptions, FileResult, analyse_path

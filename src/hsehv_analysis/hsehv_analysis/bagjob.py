@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hsehv_core.text import one_line
+
 from .analysis import AnalysisOptions, RunResult
 from .boundaries import BoundaryOptions
 from .errors import AnalysisError
@@ -98,7 +100,7 @@ def safe_message(err: BaseException) -> str:
     Readers quote the first line of what rosbags or a YAML parser said, which may quote the file;
     a reply to a DDS peer keeps only the exception's type name.
     """
-    text = ' '.join(str(err).split()) if isinstance(err, AnalysisError) else type(err).__name__
+    text = one_line(err) if isinstance(err, AnalysisError) else type(err).__name__
     return _DETAIL.sub(r'(\1)', text)
 
 

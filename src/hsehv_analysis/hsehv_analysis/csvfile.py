@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from . import MG
+from hsehv_core.units import MG
+
 from .errors import ConfigError, RecordingError
 from .recording import Recording
 from .textio import CHUNK_ROWS, Table, column_name, iter_rows, sniff

@@ -44,7 +44,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from . import MG
+from hsehv_core.jsonable import finite_or_none
+from hsehv_core.units import MG
+
 from .analysis import RunResult
 from .errors import ConfigError
 from .files import FileResult
@@ -791,9 +793,7 @@ def finish_diagnosis(
 
 
 def _num(value: float | None, scale: float = 1.0, digits: int = 6) -> float | None:
-    if value is None or not math.isfinite(value):
-        return None
-    return round(float(value) / scale, digits)
+    return finite_or_none(value, scale, digits)
 
 
 def run_diagnostics_to_dict(d: RunDiagnostics) -> dict[str, Any]:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import MG
+from hsehv_core.units import MG
+
 from .diagnose import AXES, LiftDiagnostics, RunDiagnostics
 
 AXIS_LABEL = {'x': 'X (front-back)', 'y': 'Y (side-side)', 'z': 'Z (vertical)'}

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import MG
+from hsehv_core.units import MG
+
 from .errors import RecordingError, UnsupportedFormatError
 from .recording import Recording
 from .textio import CHUNK_ROWS, Table, head_lines, iter_rows

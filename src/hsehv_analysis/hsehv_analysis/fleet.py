@@ -33,9 +33,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
+from hsehv_core.cluster import dask_client
+from hsehv_core.jsonable import finite_or_none as _num, jsonable
+from hsehv_core.progress import Progress
+from hsehv_core.tables import table_format, write_arrow_table
+
 from .analysis import AnalysisOptions, RunResult
 from .boundaries import MODES, BoundaryOptions
-from .cliargs import CONNECT_TIMEOUT_S, EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
 from .errors import AnalysisError, RecordingError, UnsupportedFormatError
 from .files import FileOptions, FileResult, analyse_path
 from .sources import SourceOptions, detect_format
@@ -101,38 +106,14 @@ SEP = ' | '
 """Separator of the warnings of one run in the ``warnings`` column."""
 
 
-def table_format(path: Path | str) -> str:
-    """Return "parquet" or "csv" from TABLE's extension; raise ValueError otherwise."""
-    suffix = Path(path).suffix.lower()
-    if suffix in ('.parquet', '.pq'):
-        return 'parquet'
-    if suffix == '.csv':
-        return 'csv'
-    msg = f'{path}: the table must end in .parquet, .pq or .csv'
-    raise ValueError(msg)
-
-
 def write_table(rows: Sequence[dict[str, Any]], path: Path | str) -> None:
     """Write rows atomically to Parquet or CSV (by the extension); missing columns are null."""
     import pyarrow as pa
 
-    path = Path(path)
     schema = _schema()
-    data = {name: [_to_arrow(r.get(name)) for r in rows] for name in schema.names}
+    data = {name: [jsonable(r.get(name)) for r in rows] for name in schema.names}
     table = pa.table({f.name: pa.array(data[f.name], type=f.type) for f in schema}, schema=schema)
-    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
-    try:
-        if table_format(path) == 'parquet':
-            import pyarrow.parquet as pq
-
-            pq.write_table(table, tmp)
-        else:
-            import pyarrow.csv as pacsv
-
-            pacsv.write_csv(table, tmp)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_arrow_table(table, path)
 
 
 def read_table(path: Path | str) -> list[dict[str, Any]]:
@@ -156,18 +137,10 @@ def read_table(path: Path | str) -> list[dict[str, Any]]:
     return table.to_pylist()
 
 
-def _to_arrow(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def _jsonable(value: Any) -> Any:
     if isinstance(value, dt.datetime):
         return value.isoformat()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+    return jsonable(value)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -370,13 +343,6 @@ def file_metadata(path: str) -> dict[str, Any]:
     return out
 
 
-def _num(value: Any) -> float | None:
-    if value is None:
-        return None
-    v = float(value)
-    return v if math.isfinite(v) else None
-
-
 def run_row(run: RunResult) -> dict[str, Any]:
     """The table row of one run (SI units; absent axes and phases, and non-finite values, are null)."""
     b, m = run.boundaries, run.motion
@@ -536,44 +502,6 @@ class FleetSummary:
         if self.interrupted:
             out.append('interrupted: the files done so far are in the table; run again to finish')
         return out
-
-
-class Progress:
-    """A progress line on a stream: redrawn in place on a terminal, every 10 % or 30 s otherwise."""
-
-    def __init__(self, total: int, stream: Any = None, *, enabled: bool = True) -> None:
-        """Start counting ``total`` files."""
-        self.total, self.stream, self.enabled = total, stream or sys.stderr, enabled and total > 0
-        self.t0 = time.perf_counter()
-        self.done = self.failed = 0
-        self.tty = bool(getattr(self.stream, 'isatty', lambda: False)())
-        self._last_t, self._last_step = self.t0, -1
-
-    def update(self, failed: bool) -> None:
-        """Count one finished file."""
-        self.done += 1
-        self.failed += int(failed)
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        step = self.done * 10 // self.total
-        if self.tty or step != self._last_step or now - self._last_t > 30.0 or self.done == self.total:
-            self._last_t, self._last_step = now, step
-            self._draw(now)
-
-    def _draw(self, now: float) -> None:
-        el = now - self.t0
-        rate = self.done / el if el > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else float('nan')
-        width = 30
-        fill = int(width * self.done / self.total)
-        bar = '#' * fill + '-' * (width - fill)
-        text = (f'[{bar}] {self.done}/{self.total} files, {self.failed} failed, {rate:.1f} files/s, '
-                f'ETA {eta:.0f} s' if math.isfinite(eta) else f'[{bar}] {self.done}/{self.total} files')
-        self.stream.write(('\r' + text + ' ' * 4) if self.tty else text + '\n')
-        if self.tty and self.done == self.total:
-            self.stream.write('\n')
-        self.stream.flush()
 
 
 def _journal_path(table: Path) -> Path:
@@ -796,58 +724,6 @@ def _run_on_cluster(client: Any, todo: list[FileEntry], options: FleetOptions,
 # The cluster
 
 
-@contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None, *,
-                memory_limit: str = 'auto', allowed_failures: int | None = None,
-                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Any]:
-    """A ``distributed.Client``: to ``scheduler`` (an address such as ``tcp://host:8786``, tried for
-    ``connect_timeout_s``), or to a new LocalCluster of ``workers`` processes (default: the number of
-    cores, one thread each) listening on 127.0.0.1 only, without a dashboard. ``workers == 0``: no
-    cluster, yields None (this process)."""
-    if scheduler is None and workers == 0:
-        yield None
-        return
-    import dask
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=f'{connect_timeout_s:g}s')
-        except (OSError, TimeoutError, ValueError) as err:
-            why = str(err).splitlines()[0] if str(err) else type(err).__name__
-            msg = f'cannot connect to the Dask scheduler at {scheduler}: {why}'
-            raise ConnectionError(msg) from None
-        with client:
-            yield client
-        return
-    n = workers or os.cpu_count() or 1
-    cfg: dict[str, Any] = {'distributed.nanny.pre-spawn-environ': local_worker_environ()}
-    if allowed_failures is not None:
-        cfg['distributed.scheduler.allowed-failures'] = int(allowed_failures)
-    with dask.config.set(cfg), LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1', dashboard_address=None,
-        memory_limit=memory_limit, silence_logs=40,
-    ) as cluster, Client(cluster) as client:
-        yield client
-
-
-def local_worker_environ() -> dict[str, Any]:
-    """Dask's environment for new worker processes without ``MALLOC_TRIM_THRESHOLD_``.
-
-    Dask sets it (65536) so that workers return memory to the OS; setting it also fixes glibc's mmap
-    threshold, so every temporary array above 128 kB is mapped and unmapped again. The analysis and the
-    simulator make many such temporaries: measured on this project's sweep, the worker used 1.4-1.9 s of
-    CPU for what takes 1.0-1.1 s in a plain process, and 1.1-1.3 s without the variable. The thread
-    limits (OMP_NUM_THREADS=1 ...) are kept.
-    """
-    import dask
-    import distributed  # noqa: F401 - loads its configuration defaults
-
-    env = dict(dask.config.get('distributed.nanny.pre-spawn-environ', default={}) or {})
-    env.pop('MALLOC_TRIM_THRESHOLD_', None)
-    return env
-
-
 def check_workers(client: Any, sample: Sequence[str]) -> list[str]:
     """Ask every worker what it runs; return warnings (workers that cannot see the files).
 
@@ -992,7 +868,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 __all__ = [
-    'FileEntry', 'FleetOptions', 'FleetPlan', 'FleetSummary', 'analyse_file', 'analyse_one', 'dask_client',
-    'file_metadata', 'find_recordings', 'local_worker_environ', 'main', 'plan_fleet', 'read_table',
+    'FileEntry', 'FleetOptions', 'FleetPlan', 'FleetSummary', 'analyse_file', 'analyse_one',
+    'file_metadata', 'find_recordings', 'main', 'plan_fleet', 'read_table',
     'run_fleet', 'run_row', 'write_table',
 ]

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import MG
+from hsehv_core.units import MG
 
 #: Metric column -> (label, scale to the unit shown, unit shown).
 LABELS = {

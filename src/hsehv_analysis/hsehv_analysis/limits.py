@@ -9,7 +9,8 @@ from typing import Any
 
 import yaml
 
-from . import MG
+from hsehv_core.units import MG
+
 from .errors import ConfigError
 
 UNITS = {'m/s^2': 1.0, 'mg': MG, 'dBA': 1.0, 'dB(A)': 1.0, 'm/s^3': 1.0, 'm/s': 1.0}

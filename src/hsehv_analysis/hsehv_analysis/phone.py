@@ -33,7 +33,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import MG
+from hsehv_core.units import MG
+
 from .errors import RecordingError, UnsupportedFormatError
 from .textio import Table, sniff
 

@@ -6,29 +6,11 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from hsehv_core.jsonable import jsonable
+from hsehv_core.paths import PathRefused, prepare_output_dir
+from hsehv_core.units import MG
 
-from . import MG
 from .analysis import RunResult
-
-
-def jsonable(obj: Any) -> Any:
-    """``obj`` as plain JSON data: mappings and sequences (numpy arrays included) converted item by
-    item, numpy scalars as Python numbers, non-finite floats as None (JSON has no NaN or infinity)."""
-    if isinstance(obj, dict):
-        return {key: jsonable(value) for key, value in obj.items()}
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(value) for value in obj]
-    if isinstance(obj, (float, np.floating)):
-        value = float(obj)
-        return value if math.isfinite(value) else None
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 def run_to_dict(run: RunResult) -> dict[str, Any]:
@@ -190,24 +172,12 @@ def text_table(runs: list[RunResult]) -> str:
 
 def check_output_dir(directory: Path | str) -> Path:
     """Create directory if needed and check that files can be written into it; raise ConfigError if not."""
-    import os  # noqa: PLC0415
-    import tempfile  # noqa: PLC0415
-
     from .errors import ConfigError  # noqa: PLC0415
 
-    path = Path(directory)
-    if path.exists() and not path.is_dir():
-        msg = f'--plot {path}: exists and is not a folder'
-        raise ConfigError(msg)
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix='.hsehv-write-test-', dir=path)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as err:
-        msg = f'--plot {path}: cannot write there ({err.strerror or type(err).__name__})'
-        raise ConfigError(msg) from None
-    return path
+        return prepare_output_dir(directory, '--plot')
+    except PathRefused as err:
+        raise ConfigError(str(err)) from None
 
 
 def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[Path]:

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hsehv_core.paths import special_kind
+
 from .bagreader import BagSource, OpenBag, is_ros1_bag, open_bag
 from .errors import ConfigError, RecordingError, TopicNotFoundError, UnsupportedFormatError
 from .recording import Recording, parse_axes
@@ -100,15 +102,8 @@ def check_input_path(path: Path) -> str:
         raise RecordingError(msg) from None
     if stat.S_ISDIR(st.st_mode):
         return 'dir'
-    if not stat.S_ISREG(st.st_mode):
-        if stat.S_ISFIFO(st.st_mode):
-            kind = 'a FIFO'
-        elif stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode):
-            kind = 'a device'
-        elif stat.S_ISSOCK(st.st_mode):
-            kind = 'a socket'
-        else:
-            kind = 'not a regular file'
+    kind = special_kind(st.st_mode)
+    if kind is not None:
         msg = f'{path}: is {kind}; only regular files and bag folders are read'
         raise RecordingError(msg)
     if not os.access(path, os.R_OK):

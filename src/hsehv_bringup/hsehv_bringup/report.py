@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hsehv_analysis.report import jsonable
+from hsehv_core.jsonable import jsonable
 from hsehv_sim import paper
 from hsehv_sim.car import KLK2
 from hsehv_sim.peaks import max_min

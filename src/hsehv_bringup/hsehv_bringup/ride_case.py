@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-MG = 9.80665e-3
+from hsehv_core.units import MG
 
 
 def _say(msg: str) -> None:

@@ -14,8 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from hsehv_analysis.cliargs import EXIT_BAD_INPUT, OneLineParser, add_connect_timeout
-from hsehv_analysis.report import jsonable
+from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, add_connect_timeout
+from hsehv_core.jsonable import jsonable
+from hsehv_core.paths import PathRefused, prepare_output_dir, special_kind
 from hsehv_opt.errors import CancelledError, OptimiserError
 
 MAX_POPULATION = 100_000
@@ -37,14 +38,8 @@ def _regular_file(path: str, option: str) -> None:
         st = os.stat(path)
     except OSError as exc:
         raise OptimiserError(f'cannot read {option} {path}: {exc.strerror or exc}') from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = (
-            'a FIFO'
-            if stat.S_ISFIFO(st.st_mode)
-            else 'a folder'
-            if stat.S_ISDIR(st.st_mode)
-            else 'not a regular file'
-        )
+    kind = 'a folder' if stat.S_ISDIR(st.st_mode) else special_kind(st.st_mode)
+    if kind is not None:
         raise OptimiserError(f'{option} {path} is {kind}; a regular file is needed')
     if option == '--samples' and st.st_size > MAX_SAMPLES_BYTES:
         raise OptimiserError(
@@ -55,22 +50,10 @@ def _regular_file(path: str, option: str) -> None:
 
 def _output_dir(path: str) -> None:
     """Create the --plot folder and check that files can be written there, before any work."""
-    import os
-    import tempfile
-    from pathlib import Path
-
-    p = Path(path)
-    if p.exists() and not p.is_dir():
-        raise OptimiserError(f'--plot {p}: exists and is not a folder')
     try:
-        p.mkdir(parents=True, exist_ok=True)
-        fd, probe = tempfile.mkstemp(prefix='.hsehv-write-test-', dir=p)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:
-        raise OptimiserError(
-            f'--plot {p}: cannot write there ({exc.strerror or type(exc).__name__})'
-        ) from None
+        prepare_output_dir(path, '--plot')
+    except PathRefused as exc:
+        raise OptimiserError(str(exc)) from None
 
 
 def _check_sizes(args) -> None:

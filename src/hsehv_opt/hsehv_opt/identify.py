@@ -39,6 +39,7 @@ from hsehv_analysis.analysis import AnalysisOptions, analyse
 from hsehv_analysis.errors import AnalysisError
 from hsehv_analysis.recording import Recording
 from hsehv_analysis.sources import SourceOptions, open_chunks
+from hsehv_core.units import MG
 from hsehv_opt.errors import InvalidInputError, OptimiserError
 from hsehv_sim.car import CarParameters
 from hsehv_sim.frequencies import (
@@ -53,7 +54,6 @@ from hsehv_sim.trip import simulate_trip
 
 N_REF = 0.4
 """Reference spatial frequency of the rail PSD polynomial [cycles/m] (2.5 m wavelength)."""
-G = 9.80665
 
 
 class IdentificationError(OptimiserError):
@@ -254,7 +254,7 @@ class Identification:
             },
             'noise_psd_m2_s4_hz': self.noise_psd,
             'noise_source': self.noise_source,
-            'noise_rms_mg': math.sqrt(self.noise_psd * 0.5 * self.runs[0].sample_rate) / (G * 1e-3),
+            'noise_rms_mg': math.sqrt(self.noise_psd * 0.5 * self.runs[0].sample_rate) / MG,
             'fit': self.fit,
             'fit_db': self.fit_db,
             'iso_max_pp_measured_m_s2': self.iso_max_pp_measured,

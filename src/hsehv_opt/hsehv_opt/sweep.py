@@ -30,7 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from hsehv_analysis.cliargs import CONNECT_TIMEOUT_S, EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
+from hsehv_core.cliargs import CONNECT_TIMEOUT_S, EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
+from hsehv_core.cluster import dask_client as project_client
+from hsehv_core.tables import table_format, write_arrow_table
 from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.errors import InvalidInputError, OptimiserError
 from hsehv_opt.objectives import (
@@ -248,32 +250,18 @@ def write_sweep(result: SweepResult, path: Path | str) -> None:
     import pyarrow as pa
 
     path = Path(path)
-    fmt = _table_format(path)
+    _table_format(path)
     table = pa.table(result.columns())
     table = table.replace_schema_metadata({'objective': result.objective})
-    tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
-    try:
-        if fmt == 'parquet':
-            import pyarrow.parquet as pq
-
-            pq.write_table(table, tmp)
-        else:
-            import pyarrow.csv as pacsv
-
-            pacsv.write_csv(table, tmp)
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_arrow_table(table, path)
 
 
 def _table_format(path: Path) -> str:
-    suffix = path.suffix.lower()
-    if suffix in ('.parquet', '.pq'):
-        return 'parquet'
-    if suffix == '.csv':
-        return 'csv'
-    msg = f'{path}: the table must end in .parquet, .pq or .csv'
-    raise InvalidInputError(msg)
+    """"parquet" or "csv" (:func:`hsehv_core.tables.table_format`), InvalidInputError otherwise."""
+    try:
+        return table_format(path)
+    except ValueError as err:
+        raise InvalidInputError(str(err)) from None
 
 
 # ---------------------------------------------------------------------------------------------
@@ -285,9 +273,7 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *,
                 connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Any]:
     """A ``distributed.Client`` to ``scheduler``, or to a new LocalCluster of ``workers`` processes
     (default: the number of cores) on 127.0.0.1 only; ``workers == 0``: None (here). The project's
-    one cluster helper (:func:`hsehv_analysis.fleet.dask_client`), with its errors as ClusterError."""
-    from hsehv_analysis.fleet import dask_client as project_client
-
+    one cluster helper (:func:`hsehv_core.cluster.dask_client`), with its errors as ClusterError."""
     with contextlib.ExitStack() as stack:
         try:
             client = stack.enter_context(

@@ -27,6 +27,8 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from hsehv_core.text import one_line
+
 from .parameters import ParameterError
 from .paths import PathRefused
 
@@ -48,12 +50,6 @@ def _on_sigint(signum: int, frame: object) -> None:
 
 def _on_sigterm(signum: int, frame: object) -> None:
     _signalled.set()  # rclpy's own handler, which chains to this one, shuts the context down
-
-
-def one_line(exc: BaseException) -> str:
-    """The message of ``exc`` on one line."""
-    text = ' '.join(str(exc).split())
-    return text or type(exc).__name__
 
 
 def run(

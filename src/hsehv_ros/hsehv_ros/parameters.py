@@ -23,6 +23,8 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from hsehv_core.text import one_line
+
 from .paths import share_file
 
 KINDS = ('bool', 'int', 'float', 'str', 'str_list', 'float_list', 'int_list')
@@ -202,7 +204,7 @@ class Parameters:
                 override = self._overrides().get(spec.name)
                 if override is not None:
                     check(spec, kind, override.value)  # our own one-line reason
-                raise ParameterError(f'parameter {spec.name}: {" ".join(str(exc).split())}') from None
+                raise ParameterError(f'parameter {spec.name}: {one_line(exc)}') from None
             if value is None:
                 value = []
             self.values[spec.name] = check(spec, kind, list(value) if isinstance(value, (tuple,)) else value)

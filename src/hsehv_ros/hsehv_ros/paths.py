@@ -13,9 +13,9 @@ import stat
 from collections.abc import Sequence
 from pathlib import Path
 
+from hsehv_core.paths import PathRefused, resolve_allowed as _resolve
 
-class PathRefused(ValueError):
-    """A path named in a request or parameter may not be opened; the message says why."""
+__all__ = ['PathRefused', 'check_readable', 'check_writable', 'share_file']
 
 
 def share_file(package: str, relative: str) -> Path:
@@ -64,19 +64,3 @@ def check_writable(path: str | os.PathLike[str], *, allowed_dirs: Sequence[str] 
     if not os.access(parent, os.W_OK):
         raise PathRefused(f'{text}: folder {parent} is not writable')
     return resolved
-
-
-def _resolve(path: str | os.PathLike[str], allowed_dirs: Sequence[str], *,
-             root_itself: bool) -> tuple[str, Path]:
-    """The path as given and resolved; PathRefused if empty or outside ``allowed_dirs`` (when given).
-    ``root_itself``: an allowed directory itself is inside."""
-    text = os.fspath(path)
-    if not text:
-        raise PathRefused('no path given')
-    resolved = Path(text).expanduser().resolve()
-    if allowed_dirs:
-        roots = [Path(d).expanduser().resolve() for d in allowed_dirs]
-        inside = (root_itself and resolved in roots) or any(root in resolved.parents for root in roots)
-        if not inside:
-            raise PathRefused(f'{text}: outside the allowed directories ({", ".join(map(str, roots))})')
-    return text, resolved

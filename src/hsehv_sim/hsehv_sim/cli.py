@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-import argparse
 import json
-import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite
+from hsehv_core.paths import probe_write
 
 from .car import KLK2, KLK2_RATED_SPEED, CarParameters
 from .errors import SimulatorError
@@ -24,22 +24,6 @@ BYTES_PER_SAMPLE = 400
 complex temporaries; tracemalloc peak on 1e5 and 1e6 samples: 280 B, with a margin) [B]."""
 MAX_MEMORY_FRACTION = 0.5
 """``evaluate`` refuses a run whose estimate exceeds this fraction of the available memory."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line and exit 2, no usage dump
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
-def _finite(text: str) -> float:
-    """argparse type: a finite float."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text[:40]!r}') from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f'must be finite, got {text[:40]!r}')
-    return value
 
 
 def available_memory() -> int:
@@ -84,9 +68,7 @@ def check_output_file(path: str) -> None:
         raise InvalidParameterError(f'--output {p}: is a folder, not a file')
     parent = p.parent if str(p.parent) else Path('.')
     try:
-        fd, probe = tempfile.mkstemp(prefix='.hsehv-write-test-', dir=parent)
-        os.close(fd)
-        os.unlink(probe)
+        probe_write(parent)
     except OSError as exc:
         raise InvalidParameterError(
             f'--output {p}: cannot write there ({exc.strerror or type(exc).__name__})'
@@ -100,26 +82,26 @@ def _add_evaluate(sub) -> None:
         description='Simulate one design at constant speed under eq 13 excitation (SI units).',
     )
     d = KLK2
-    p.add_argument('--m', type=_finite, default=d.m, help='empty car mass [kg] (%(default)s)')
-    p.add_argument('--J', type=_finite, default=d.J, help='moment of inertia [kg m^2] (%(default)s)')
-    p.add_argument('--k', type=_finite, default=d.k, help='shoe stiffness [N/m] (%(default)s)')
-    p.add_argument('--c', type=_finite, default=d.c, help='shoe damping [N s/m] (%(default)s)')
-    p.add_argument('--l1', type=_finite, default=d.l1, help='mass centre to upper shoes [m] (%(default)s)')
-    p.add_argument('--l2', type=_finite, default=d.l2, help='mass centre to lower shoes [m] (%(default)s)')
-    p.add_argument('--load', type=_finite, default=0.0, help='passenger load [kg] (%(default)s)')
-    p.add_argument('--speed', type=_finite, default=KLK2_RATED_SPEED, help='car speed [m/s] (%(default)s)')
+    p.add_argument('--m', type=finite, default=d.m, help='empty car mass [kg] (%(default)s)')
+    p.add_argument('--J', type=finite, default=d.J, help='moment of inertia [kg m^2] (%(default)s)')
+    p.add_argument('--k', type=finite, default=d.k, help='shoe stiffness [N/m] (%(default)s)')
+    p.add_argument('--c', type=finite, default=d.c, help='shoe damping [N s/m] (%(default)s)')
+    p.add_argument('--l1', type=finite, default=d.l1, help='mass centre to upper shoes [m] (%(default)s)')
+    p.add_argument('--l2', type=finite, default=d.l2, help='mass centre to lower shoes [m] (%(default)s)')
+    p.add_argument('--load', type=finite, default=0.0, help='passenger load [kg] (%(default)s)')
+    p.add_argument('--speed', type=finite, default=KLK2_RATED_SPEED, help='car speed [m/s] (%(default)s)')
     p.add_argument(
-        '--amplitude', type=_finite, default=1.0e-3, help='left-rail amplitude A1 [m] (%(default)s)'
+        '--amplitude', type=finite, default=1.0e-3, help='left-rail amplitude A1 [m] (%(default)s)'
     )
     p.add_argument(
         '--amplitude-right',
-        type=_finite,
+        type=finite,
         default=0.0,
         help='right-rail amplitude A2 [m] (%(default)s; the paper uses 0)',
     )
-    p.add_argument('--wavelength', type=_finite, default=5.0, help='rail wavelength [m] (%(default)s)')
-    p.add_argument('--duration', type=_finite, default=10.0, help='simulated time [s] (%(default)s)')
-    p.add_argument('--dt', type=_finite, default=1.0e-3, help='time step and sample period [s] (%(default)s)')
+    p.add_argument('--wavelength', type=finite, default=5.0, help='rail wavelength [m] (%(default)s)')
+    p.add_argument('--duration', type=finite, default=10.0, help='simulated time [s] (%(default)s)')
+    p.add_argument('--dt', type=finite, default=1.0e-3, help='time step and sample period [s] (%(default)s)')
     p.add_argument(
         '--start',
         choices=('rest', 'steady'),
@@ -128,7 +110,7 @@ def _add_evaluate(sub) -> None:
     )
     p.add_argument(
         '--point',
-        type=_finite,
+        type=finite,
         default=0.0,
         help='height above the mass centre where acceleration is taken [m] (%(default)s)',
     )
@@ -218,12 +200,13 @@ def _print_evaluate(res: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad input)."""
-    parser = _Parser(prog='python -m hsehv_sim', description='hsehv simulator: the 2-DOF elevator car model.')
-    sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
+    parser = OneLineParser(prog='python -m hsehv_sim',
+                           description='hsehv simulator: the 2-DOF elevator car model.')
+    sub = parser.add_subparsers(dest='command', required=True, parser_class=OneLineParser)
     _add_evaluate(sub)
     rep = sub.add_parser('reproduce', help="the paper's numbers beside ours (Markdown report)")
     rep.add_argument('--output', '-o', help='write the report to this file instead of stdout')
-    rep.add_argument('--amplitude', type=_finite, default=1.0e-3, help='rail amplitude A1 [m] (%(default)s)')
+    rep.add_argument('--amplitude', type=finite, default=1.0e-3, help='rail amplitude A1 [m] (%(default)s)')
     args = parser.parse_args(argv)
     try:
         if args.command == 'evaluate':
@@ -246,8 +229,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(text)
     except (SimulatorError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     except OSError as exc:
         print(f'error: {exc.strerror or exc}: {getattr(exc, "filename", "") or ""}', file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
     return 0

@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_core.units import G
+
 from .car import CarParameters
 from .errors import InvalidParameterError
 from .motion import ConstantSpeed, JerkLimitedTrip
 from .rail import RailProfile
 from .trip import simulate_trip
 
-G = 9.80665
-"""Standard gravity [m/s^2] (mg conversions)."""
 DEFAULT_NOISE_RMS = 0.5e-3 * G
 """Default sensor noise, 0.5 mg rms per axis [m/s^2]."""
 

@@ -41,6 +41,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
+from hsehv_core.text import one_line
 from hsehv_ros.entry import run
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
@@ -381,7 +382,7 @@ class Analyser(Node):
                 keep_traces=bool(p['diagnose']),
             )
         except AnalysisError as err:
-            raise ParameterError(' '.join(str(err).split())) from None
+            raise ParameterError(one_line(err)) from None
         self.kind = p['type']
         self.topic = self.resolve_topic_name(p['topic'])
         self.has_sound = bool(p['sound_topic'])
@@ -506,7 +507,7 @@ class Analyser(Node):
             path = check_readable(req.path, allowed_dirs=list(self.params['bag_dirs']), directories=True)
             check_bag_entries(path)
         except (PathRefused, BagRefused) as err:
-            resp.success, resp.message = False, ' '.join(str(err).split())
+            resp.success, resp.message = False, one_line(err)
             return
         mode = req.boundary_mode or self.options.boundaries.mode
         if mode not in ('velocity_plateau', 'jerk', 'distance'):

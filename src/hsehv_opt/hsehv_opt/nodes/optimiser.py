@@ -46,6 +46,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from hsehv_core.text import one_line
 from hsehv_opt.config import OptimiserConfig, from_mapping
 from hsehv_opt.errors import CancelledError, InvalidInputError, OptimiserError
 from hsehv_opt.evaluation import WorkerProcess
@@ -337,7 +338,7 @@ class OptimiserNode(Node):
         try:
             self._config_from(values)
         except (OptimiserError, ValueError) as exc:
-            return ' '.join(str(exc).split())
+            return one_line(exc)
         return None
 
     def request_config(self, req) -> OptimiserConfig:
@@ -415,7 +416,7 @@ class OptimiserNode(Node):
                 csv_path = self._csv_path(req)
             except (OptimiserError, ValueError) as exc:
                 out.success = False
-                out.message = f'invalid request: {" ".join(str(exc).split())}'
+                out.message = f'invalid request: {one_line(exc)}'
                 return 'aborted'
             progress = Progress(self, cfg.generations, feedback)
             self.get_logger().info(
@@ -444,7 +445,7 @@ class OptimiserNode(Node):
             except (OptimiserError, ValueError) as exc:
                 progress('failed')
                 out.success = False
-                out.message = f'failed: {" ".join(str(exc).split())}'
+                out.message = f'failed: {one_line(exc)}'
                 return 'aborted'
             except Exception as exc:  # noqa: BLE001 - report, keep serving
                 progress('failed')
@@ -574,7 +575,7 @@ class OptimiserNode(Node):
             )
         except (OptimiserError, ValueError) as exc:
             resp.success = False
-            resp.message = f'invalid design: {" ".join(str(exc).split())}'
+            resp.message = f'invalid design: {one_line(exc)}'
             return resp
         values = [out[k] for k in ('d1_true', 'f1_decoupled', 'f2_decoupled', 'f1_coupled', 'f2_coupled')]
         resp.d1_true = out['d1_true']

@@ -21,6 +21,7 @@ from hsehv_msgs.msg import ShoeExcitation
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from hsehv_core.text import one_line
 from hsehv_ros.entry import run
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
@@ -297,7 +298,7 @@ class RailProfileNode(Node):
         try:
             build_trip(values)
         except (SimulatorError, ValueError) as exc:  # PathRefused is a ValueError
-            return ' '.join(str(exc).split())
+            return one_line(exc)
         return None
 
     # -- trips ------------------------------------------------------------------------------------
@@ -347,7 +348,7 @@ class RailProfileNode(Node):
             response.success = True
         except (SimulatorError, ValueError) as exc:
             response.success = False
-            response.message = f'cannot start a trip: {" ".join(str(exc).split())}'
+            response.message = f'cannot start a trip: {one_line(exc)}'
         return response
 
     # -- the first trip waits for its subscribers --------------------------------------------------
@@ -410,7 +411,7 @@ class RailProfileNode(Node):
                 self._auto_start()
             except (SimulatorError, ValueError) as exc:  # a survey file changed or vanished meanwhile
                 self.pending_auto_start = False
-                self.get_logger().error(f'cannot start trip 1: {" ".join(str(exc).split())}')
+                self.get_logger().error(f'cannot start trip 1: {one_line(exc)}')
         trip = self.trip
         if trip is None:
             return
@@ -424,7 +425,7 @@ class RailProfileNode(Node):
                         self.start_trip()
                     except (SimulatorError, ValueError) as exc:
                         self.next_repeat_wall = None
-                        self.get_logger().error(f'cannot start the next trip: {" ".join(str(exc).split())}')
+                        self.get_logger().error(f'cannot start the next trip: {one_line(exc)}')
             return
         due = (time.monotonic() - trip['wall0']) * trip['scale']
         block = int(self.params['samples_per_message'])

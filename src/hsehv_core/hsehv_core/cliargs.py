@@ -1,5 +1,5 @@
-"""What the command lines of hsehv_analysis and hsehv_opt share: exit 2 with one line on bad input,
-a finite-number argument type, and the cluster arguments of the Dask commands."""
+"""The command lines' shared pieces (every hsehv package): exit 2 with one line on bad input,
+finite and positive number argument types, and the cluster arguments of the Dask commands."""
 
 from __future__ import annotations
 
