@@ -1,0 +1,182 @@
+"""Each row of docs/development.md's "One home per concept" table has one definition in src/: a
+second copy (a definition by the same name, the literal, or the idiom the home replaces) fails here."""
+
+from __future__ import annotations
+
+import ast
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+SRC = Path(os.environ.get('HSEHV_ONE_HOME_SRC', Path(__file__).resolve().parents[1] / 'src'))
+TABLE = Path(__file__).resolve().parents[1] / 'docs' / 'development.md'
+
+
+def _modules() -> dict[str, str]:
+    out = {}
+    for path in sorted(SRC.rglob('*.py')):
+        rel = path.relative_to(SRC).as_posix()
+        if '/test/' in rel or rel.split('/')[-1] == 'setup.py':
+            continue
+        out[rel] = path.read_text(encoding='utf-8')
+    return out
+
+
+MODULES = _modules()
+TREES = {rel: ast.parse(text) for rel, text in MODULES.items()}
+
+
+def _defined(name: str) -> set[str]:
+    """Modules that define a function or class ``name`` (at any level)."""
+    return {
+        rel
+        for rel, tree in TREES.items()
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and node.name == name
+    }
+
+
+def _code_matches(pattern: str) -> set[str]:
+    """Modules whose code (comments and docstrings left out) matches ``pattern``."""
+    found = set()
+    for rel, tree in TREES.items():
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
+                continue  # a docstring
+            if isinstance(node, (ast.Call, ast.Assign, ast.Return, ast.JoinedStr, ast.BinOp, ast.Raise)):
+                if re.search(pattern, ast.unparse(node)):
+                    found.add(rel)
+                    break
+    return found
+
+
+def _float_constants(values: tuple[float, ...]) -> set[str]:
+    return {
+        rel
+        for rel, tree in TREES.items()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Constant) and isinstance(node.value, float) and node.value in values
+    }
+
+
+def _parser_classes() -> set[str]:
+    return {
+        rel
+        for rel, tree in TREES.items()
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ClassDef)
+        and any(ast.unparse(b).endswith('ArgumentParser') for b in node.bases)
+    }
+
+
+CORE = 'hsehv_core/hsehv_core/'
+ROWS: list[tuple[str, str, set[str], set[str]]] = [
+    # (row of the table, what is looked for, where it is found, where it may be)
+    (
+        "the paper's KLK2 car",
+        'KLK2 =',
+        {r for r in MODULES if re.search(r'^KLK2\w* = ', MODULES[r], re.M)},
+        {'hsehv_sim/hsehv_sim/car.py'},
+    ),
+    (
+        'numbers printed in the paper',
+        'TABLE1 =',
+        {r for r in MODULES if re.search(r'^TABLE[124]\w* = ', MODULES[r], re.M)},
+        {'hsehv_sim/hsehv_sim/paper.py'},
+    ),
+    (
+        'eq 17',
+        'def coupled_frequencies',
+        _defined('coupled_frequencies'),
+        {'hsehv_sim/hsehv_sim/frequencies.py'},
+    ),
+    ('the sine case', 'def sine_response', _defined('sine_response'), {'hsehv_sim/hsehv_sim/sine.py'}),
+    ('state-space matrices', 'class CarSystem', _defined('CarSystem'), {'hsehv_sim/hsehv_sim/statespace.py'}),
+    (
+        'the excitation of a trip',
+        'def trip_excitation',
+        _defined('trip_excitation'),
+        {'hsehv_sim/hsehv_sim/trip.py'},
+    ),
+    ('max-min peak-to-peak', 'def max_min', _defined('max_min'), {'hsehv_sim/hsehv_sim/peaks.py'}),
+    (
+        'JSON-ready numbers',
+        'def jsonable',
+        _defined('jsonable') | _defined('_jsonable_number'),
+        {CORE + 'jsonable.py'},
+    ),
+    ('1 mg in m/s^2', '9.80665 or 9.80665e-3', _float_constants((9.80665, 9.80665e-3)), {CORE + 'units.py'}),
+    (
+        'non-dominated filter',
+        'def nondominated_2d',
+        _defined('nondominated_2d'),
+        {'hsehv_opt/hsehv_opt/indicators.py'},
+    ),
+    ('archive merge', 'def merge_archive', _defined('merge_archive'), {'hsehv_opt/hsehv_opt/algorithms.py'}),
+    ('Table 2 as data', 'def load_table2', _defined('load_table2'), {'hsehv_opt/hsehv_opt/table2.py'}),
+    (
+        'a node process',
+        'class NodeProcess',
+        _defined('NodeProcess'),
+        {'hsehv_bringup/hsehv_bringup/graph.py'},
+    ),
+    (
+        'node entry',
+        'rclpy.init(args=',
+        _code_matches(r'rclpy\.init\(args='),
+        {'hsehv_ros/hsehv_ros/entry.py'},
+    ),
+    ('stamps', 'def from_ns', _defined('from_ns'), {'hsehv_ros/hsehv_ros/stamps.py'}),
+    (
+        'QoS',
+        'depth=10000',
+        {r for r in MODULES if 'depth=10000' in MODULES[r] or 'STREAM_DEPTH =' in MODULES[r]},
+        {'hsehv_ros/hsehv_ros/qos.py'},
+    ),
+    (
+        'request paths',
+        'def check_readable',
+        _defined('check_readable') | _defined('check_writable'),
+        {'hsehv_ros/hsehv_ros/paths.py'},
+    ),
+    ('exit-2 parser', 'class ...(ArgumentParser)', _parser_classes(), {CORE + 'cliargs.py'}),
+    (
+        'finite argument',
+        'raise ArgumentTypeError',
+        _code_matches(r'ArgumentTypeError\('),
+        {CORE + 'cliargs.py'},
+    ),
+    ('path checks', 'S_ISFIFO', _code_matches(r'S_ISFIFO'), {CORE + 'paths.py'}),
+    ('write probe', 'mkstemp(', _code_matches(r'mkstemp\('), {CORE + 'paths.py'}),
+    (
+        'one-line error',
+        "' '.join(str(exc).split())",
+        _code_matches(r"""['"] ['"]\.join\(str\(\w+\)\.split\(\)\)"""),
+        {CORE + 'text.py'},
+    ),
+    (
+        'table I/O',
+        'pq.write_table / write_csv',
+        _code_matches(r'\b(pq|parquet)\.write_table\(|pacsv\.write_csv\('),
+        {CORE + 'tables.py'},
+    ),
+    ('Dask client', 'LocalCluster(', _code_matches(r'\bLocalCluster\('), {CORE + 'cluster.py'}),
+]
+
+
+@pytest.mark.parametrize(('row', 'what', 'found', 'home'), ROWS, ids=[r[0] for r in ROWS])
+def test_one_definition(row, what, found, home):
+    assert found, f'{row}: {what} not found at all (the guard no longer looks at the right thing)'
+    assert found <= home, f'{row}: {what} outside its home {sorted(home)}: {sorted(found - home)}'
+
+
+def test_every_row_of_the_table_is_guarded():
+    text = TABLE.read_text(encoding='utf-8')
+    table = text[text.index('## One home per concept') :]
+    rows = [line for line in table.splitlines()[4:] if line.startswith('| ')]
+    guarded = [r[0] for r in ROWS]
+    for line in rows:
+        concept = line.split('|')[1].strip()
+        assert any(g.lower() in concept.lower() for g in guarded), f'row without a guard: {concept}'
