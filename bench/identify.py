@@ -28,6 +28,7 @@ for sub in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'):
 
 import numpy as np  # noqa: E402
 
+from hsehv_analysis.simride import ride_recording  # noqa: E402
 from hsehv_opt.config import OptimiserConfig  # noqa: E402
 from hsehv_opt.identify import identify  # noqa: E402
 from hsehv_opt.ride_opt import optimise_from_ride  # noqa: E402
@@ -60,7 +61,7 @@ def main() -> int:
         f1 = damped_modes(car)[0].damped_hz
         for seed in seeds:
             t0 = time.perf_counter()
-            ident = identify(ride(car, seed).to_recording(), **GEOM)
+            ident = identify(ride_recording(ride(car, seed)), **GEOM)
             cases.append(
                 {
                     'k_n_m': k,
@@ -107,7 +108,7 @@ def main() -> int:
     klk2 = CarParameters(k=1.0e5, c=1000.0, **GEOM)
     t0 = time.perf_counter()
     cfg = OptimiserConfig(generations=100 if args.quick else 500)
-    res = optimise_from_ride(cfg, ride(klk2, 3).to_recording(), **GEOM)
+    res = optimise_from_ride(cfg, ride_recording(ride(klk2, 3)), **GEOM)
     opt = res.as_dict(front_limit=0)
     fr = opt['from_ride']
     out = {

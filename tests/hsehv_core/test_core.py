@@ -82,7 +82,9 @@ def test_output_dir_probe(tmp_path: Path):
 
 
 def test_allowed_dirs(tmp_path: Path):
-    assert resolve_allowed(tmp_path / 'a', [str(tmp_path)], root_itself=False)[1] == (tmp_path / 'a').resolve()
+    assert (
+        resolve_allowed(tmp_path / 'a', [str(tmp_path)], root_itself=False)[1] == (tmp_path / 'a').resolve()
+    )
     with pytest.raises(PathRefused, match='outside the allowed'):
         resolve_allowed('/etc/passwd', [str(tmp_path)], root_itself=False)
     with pytest.raises(PathRefused, match='no path'):

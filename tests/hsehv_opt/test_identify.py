@@ -6,6 +6,7 @@ instrument would (256 Hz, FIR anti-alias, 0.5 mg sensor noise). Acceptance: k wi
 import numpy as np
 import pytest
 
+from hsehv_analysis.simride import ride_recording, write_ride
 from hsehv_opt.identify import (
     IdentificationError,
     IdentifyOptions,
@@ -48,7 +49,7 @@ def _check(ident, car):
 
 def test_klk2_from_a_bag(tmp_path):
     ride = _ride(KLK2, seed=3)
-    path = ride.write(tmp_path / 'before')
+    path = write_ride(ride, tmp_path / 'before')
     ident = identify(path, topic='/car/imu', **GEOM)
     _check(ident, KLK2)
     assert ident.runs[0].speed == pytest.approx(7.0, rel=0.01)
@@ -59,7 +60,7 @@ def test_klk2_from_a_bag(tmp_path):
 
 def test_stiffer_car_moving_down_from_csv(tmp_path):
     car = CarParameters(k=2.0e5, c=2000.0, **GEOM)
-    path = _ride(car, seed=5, direction=-1).write(tmp_path / 'down.csv')
+    path = write_ride(_ride(car, seed=5, direction=-1), tmp_path / 'down.csv')
     ident = identify(path, **GEOM)
     _check(ident, car)
     assert ident.runs[0].speed < 0
@@ -69,7 +70,7 @@ def test_sensor_above_the_mass_centre():
     ride_car = CarParameters(k=1.5e5, c=1500.0, **GEOM)
     motion = JerkLimitedTrip(travel=500.0, speed=7.0, start_height=3.7)
     ride = simulate_ride(ride_car, rail=_rail(7), motion=motion, point=-1.2, seed=7)
-    ident = identify(ride.to_recording(), options=IdentifyOptions(point=-1.2), **GEOM)
+    ident = identify(ride_recording(ride), options=IdentifyOptions(point=-1.2), **GEOM)
     _check(ident, ride_car)
 
 
@@ -89,14 +90,14 @@ def test_stiffness_from_exact_modes_inverts_the_coupled_eigenproblem():
 
 def test_output_only_peaks_are_near_the_modes_but_biased():
     ride = _ride(KLK2, seed=3)
-    ident = identify(ride.to_recording(), **GEOM)
+    ident = identify(ride_recording(ride), **GEOM)
     peaks = output_only_modes(ident.runs[0], ident.noise_psd)
     assert peaks and all(0.5 < p['f_hz'] < 6.0 for p in peaks)
 
 
 def test_a_noisy_short_ride_is_not_trusted():
     ride = _ride(KLK2, seed=2, travel=150.0, noise=5e-3 * 9.80665)
-    ident = identify(ride.to_recording(), **GEOM)
+    ident = identify(ride_recording(ride), **GEOM)
     assert not ident.trusted
     assert ident.warnings
 
@@ -104,12 +105,12 @@ def test_a_noisy_short_ride_is_not_trusted():
 def test_no_constant_speed_region_is_an_error():
     ride = _ride(KLK2, seed=2, travel=60.0)
     with pytest.raises(IdentificationError, match='constant-speed'):
-        identify(ride.to_recording(), **GEOM)
+        identify(ride_recording(ride), **GEOM)
 
 
 def test_bad_car_is_refused():
     with pytest.raises(ValueError, match='J'):
-        identify(_ride(KLK2, seed=1, travel=60.0).to_recording(), m=1535.0, J=-1.0, l1=2.8, l2=3.7)
+        identify(ride_recording(_ride(KLK2, seed=1, travel=60.0)), m=1535.0, J=-1.0, l1=2.8, l2=3.7)
 
 
 # --- command line ------------------------------------------------------------------------------
@@ -120,7 +121,7 @@ def test_cli_identify_json(tmp_path, capsys):
 
     from hsehv_opt.cli import main
 
-    path = _ride(KLK2, seed=4).write(tmp_path / 'ride.csv')
+    path = write_ride(_ride(KLK2, seed=4), tmp_path / 'ride.csv')
     assert (
         main(['identify', str(path), '--m', '1535', '--J', '8090', '--l1', '2.8', '--l2', '3.7', '--json'])
         == 0
@@ -153,7 +154,7 @@ def test_cli_identify_bad_input_one_line_exit_2(tmp_path, capsys, content, reaso
 def test_cli_untrusted_result_exits_2_with_warnings(tmp_path, capsys):
     from hsehv_opt.cli import main
 
-    path = _ride(KLK2, seed=2, travel=150.0, noise=5e-3 * 9.80665).write(tmp_path / 'noisy.csv')
+    path = write_ride(_ride(KLK2, seed=2, travel=150.0, noise=5e-3 * 9.80665), tmp_path / 'noisy.csv')
     assert main(['identify', str(path), '--m', '1535', '--J', '8090', '--l1', '2.8', '--l2', '3.7']) == 2
     captured = capsys.readouterr()
     assert 'trusted        NO' in captured.out

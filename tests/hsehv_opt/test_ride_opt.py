@@ -7,6 +7,7 @@ import pytest
 
 from hsehv_analysis.analysis import analyse
 from hsehv_analysis.recording import Recording
+from hsehv_analysis.simride import ride_recording, write_ride
 from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.identify import IdentificationError, identify
 from hsehv_opt.ride_opt import RideModel, optimise_from_ride, ride_bounds
@@ -25,7 +26,7 @@ def ride_path(tmp_path_factory):
     ride = simulate_ride(
         KLK2, rail=rail, motion=JerkLimitedTrip(travel=500.0, speed=7.0, start_height=3.7), seed=3
     )
-    return ride.write(tmp_path_factory.mktemp('ride') / 'before')
+    return write_ride(ride, tmp_path_factory.mktemp('ride') / 'before')
 
 
 @pytest.fixture(scope='module')
@@ -86,7 +87,7 @@ def test_an_untrusted_identification_is_not_optimised():
         seed=2,
     )
     with pytest.raises(IdentificationError, match='could not be identified'):
-        optimise_from_ride(OptimiserConfig(), ride.to_recording(), **GEOM)
+        optimise_from_ride(OptimiserConfig(), ride_recording(ride), **GEOM)
 
 
 def test_cli_from_ride_needs_the_car(ride_path, capsys):

@@ -6,6 +6,8 @@ import os
 
 import pytest
 
+from hsehv_analysis.simride import write_ride
+
 pytestmark = pytest.mark.ros
 
 
@@ -20,7 +22,7 @@ def ride_bag(tmp_path_factory):
     ride = simulate_ride(
         KLK2, rail=rail, motion=JerkLimitedTrip(travel=500.0, speed=7.0, start_height=3.7), seed=3
     )
-    return ride.write(tmp_path_factory.mktemp('rides') / 'before')
+    return write_ride(ride, tmp_path_factory.mktemp('rides') / 'before')
 
 
 @pytest.fixture

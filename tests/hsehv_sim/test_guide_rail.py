@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from hsehv_analysis.simride import ride_recording, write_ride
 from hsehv_sim.car import KLK2
 from hsehv_sim.errors import InvalidParameterError
 from hsehv_sim.motion import JerkLimitedTrip
@@ -130,12 +131,12 @@ def test_ride_writes_bag_and_csv_that_the_analyser_reads(ride, tmp_path):
     from hsehv_analysis.analysis import analyse
     from hsehv_analysis.sources import open_chunks
 
-    for path in (ride.write(tmp_path / 'ride'), ride.write(tmp_path / 'ride.csv')):
+    for path in (write_ride(ride, tmp_path / 'ride'), write_ride(ride, tmp_path / 'ride.csv')):
         chunks, _, _ = open_chunks(path)
         chunks = list(chunks)
         y = np.concatenate([c.y for c in chunks])
         np.testing.assert_allclose(y, ride.y, rtol=1e-8, atol=1e-12)
-    runs = analyse(ride.to_recording())
+    runs = analyse(ride_recording(ride))
     assert len(runs) == 1
     b = runs[0].boundaries
     assert b is not None

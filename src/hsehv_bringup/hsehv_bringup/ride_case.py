@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.simride import write_ride
 from hsehv_core.units import MG
 
 
@@ -107,7 +108,7 @@ def _write_bag(ride, bag: Path) -> Path:
     if bag.exists():
         shutil.rmtree(bag)
     bag.parent.mkdir(parents=True, exist_ok=True)
-    return ride.write(bag)
+    return write_ride(ride, bag)
 
 
 def run(client, out: Path, settings: dict) -> dict:

@@ -45,15 +45,25 @@ def positive(text: str) -> float:
 def add_cluster_arguments(p: argparse.ArgumentParser) -> None:
     """``--workers N`` (a local cluster on 127.0.0.1) or ``--scheduler ADDRESS`` (an existing one)."""
     where = p.add_mutually_exclusive_group()
-    where.add_argument('--workers', type=int, metavar='N',
-                       help='local cluster of N worker processes on 127.0.0.1 '
-                            '(default: the number of cores; 0: this process, no Dask)')
-    where.add_argument('--scheduler', metavar='ADDRESS',
-                       help='an existing Dask scheduler, e.g. tcp://host:8786')
+    where.add_argument(
+        '--workers',
+        type=int,
+        metavar='N',
+        help='local cluster of N worker processes on 127.0.0.1 '
+        '(default: the number of cores; 0: this process, no Dask)',
+    )
+    where.add_argument(
+        '--scheduler', metavar='ADDRESS', help='an existing Dask scheduler, e.g. tcp://host:8786'
+    )
     add_connect_timeout(p)
 
 
 def add_connect_timeout(p: argparse.ArgumentParser) -> None:
     """``--connect-timeout S``: how long to try to reach ``--scheduler`` [s]."""
-    p.add_argument('--connect-timeout', type=positive, default=CONNECT_TIMEOUT_S, metavar='S',
-                   help=f'seconds to try to reach --scheduler (default {CONNECT_TIMEOUT_S:g})')
+    p.add_argument(
+        '--connect-timeout',
+        type=positive,
+        default=CONNECT_TIMEOUT_S,
+        metavar='S',
+        help=f'seconds to try to reach --scheduler (default {CONNECT_TIMEOUT_S:g})',
+    )

@@ -12,9 +12,14 @@ from .cliargs import CONNECT_TIMEOUT_S
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None, *,
-                memory_limit: str = 'auto', allowed_failures: int | None = None,
-                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Any]:
+def dask_client(
+    scheduler: str | None = None,
+    workers: int | None = None,
+    *,
+    memory_limit: str = 'auto',
+    allowed_failures: int | None = None,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+) -> Iterator[Any]:
     """A ``distributed.Client``: to ``scheduler`` (an address such as ``tcp://host:8786``, tried for
     ``connect_timeout_s``), or to a new LocalCluster of ``workers`` processes (default: the number of
     cores, one thread each) listening on 127.0.0.1 only, without a dashboard. ``workers == 0``: no
@@ -39,10 +44,19 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *,
     cfg: dict[str, Any] = {'distributed.nanny.pre-spawn-environ': local_worker_environ()}
     if allowed_failures is not None:
         cfg['distributed.scheduler.allowed-failures'] = int(allowed_failures)
-    with dask.config.set(cfg), LocalCluster(
-        n_workers=n, threads_per_worker=1, processes=True, host='127.0.0.1', dashboard_address=None,
-        memory_limit=memory_limit, silence_logs=40,
-    ) as cluster, Client(cluster) as client:
+    with (
+        dask.config.set(cfg),
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host='127.0.0.1',
+            dashboard_address=None,
+            memory_limit=memory_limit,
+            silence_logs=40,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 

@@ -58,8 +58,9 @@ def prepare_output_dir(directory: Path | str, what: str) -> Path:
     return path
 
 
-def resolve_allowed(path: str | os.PathLike[str], allowed_dirs: Sequence[str], *,
-                    root_itself: bool) -> tuple[str, Path]:
+def resolve_allowed(
+    path: str | os.PathLike[str], allowed_dirs: Sequence[str], *, root_itself: bool
+) -> tuple[str, Path]:
     """The path as given and resolved; PathRefused if empty or outside ``allowed_dirs`` (when given).
     ``root_itself``: an allowed directory itself is inside."""
     text = os.fspath(path)

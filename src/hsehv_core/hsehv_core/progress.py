@@ -41,8 +41,11 @@ class Progress:
         fill = int(width * self.done / self.total)
         bar = '#' * fill + '-' * (width - fill)
         u = self.unit
-        text = (f'[{bar}] {self.done}/{self.total} {u}, {self.failed} failed, {rate:.1f} {u}/s, '
-                f'ETA {eta:.0f} s' if math.isfinite(eta) else f'[{bar}] {self.done}/{self.total} {u}')
+        text = (
+            f'[{bar}] {self.done}/{self.total} {u}, {self.failed} failed, {rate:.1f} {u}/s, ETA {eta:.0f} s'
+            if math.isfinite(eta)
+            else f'[{bar}] {self.done}/{self.total} {u}'
+        )
         self.stream.write(('\r' + text + ' ' * 4) if self.tty else text + '\n')
         if self.tty and self.done == self.total:
             self.stream.write('\n')

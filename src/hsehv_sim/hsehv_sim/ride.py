@@ -13,7 +13,6 @@ modelled: sensor noise only). ROS-free; :meth:`MeasuredRide.to_recording` gives 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -100,34 +99,6 @@ class MeasuredRide:
                     }
                 )
         return sorted(out, key=lambda d: d['t_s'])
-
-    def to_recording(self, source: str = 'hsehv_sim simulated ride'):
-        """The ride as an ``hsehv_analysis.recording.Recording`` (needs hsehv_analysis)."""
-        from hsehv_analysis.recording import Recording
-
-        return Recording(
-            times=self.t.copy(),
-            x=self.x.copy(),
-            y=self.y.copy(),
-            z=self.z.copy(),
-            source=source,
-            sample_rate=self.sample_rate,
-        )
-
-    def write(self, path: str | Path, *, topic: str = '/car/imu', storage: str = 'mcap') -> Path:
-        """Write the ride: a ``.csv`` path gives CSV (time, x, y, z [m/s^2]), any other a rosbag2 bag
-        folder of sensor_msgs/Imu on ``topic`` (hsehv_analysis' writers). Returns the path."""
-        path = Path(path)
-        rec = self.to_recording(source=str(path))
-        if path.suffix.lower() == '.csv':
-            from hsehv_analysis.csvfile import write_csv
-
-            write_csv(path, rec)
-        else:
-            from hsehv_analysis.bagwriter import write_bag
-
-            write_bag(path, rec, topic=topic, storage=storage)
-        return path
 
 
 def simulate_ride(
