@@ -9,6 +9,7 @@ from typing import Any
 
 import yaml
 
+from hsehv_core.share import package_file
 from hsehv_core.units import MG
 
 from .errors import ConfigError
@@ -60,20 +61,9 @@ class Verdict:
 
 
 def default_limits_file() -> Path:
-    """Return the limits.yaml shipped with the package (source tree or installed share)."""
-    here = Path(__file__).resolve().parent
-    for cand in (
-        here.parent / 'config' / 'limits.yaml',
-        here.parents[3] / 'share' / 'hsehv_analysis' / 'config' / 'limits.yaml',
-    ):
-        if cand.is_file():
-            return cand
-    try:
-        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
-
-        return Path(get_package_share_directory('hsehv_analysis')) / 'config' / 'limits.yaml'
-    except Exception:  # noqa: BLE001
-        return here.parent / 'config' / 'limits.yaml'
+    """Return the limits.yaml shipped with this copy of the package (installed share, or the source
+    tree when run from source: :func:`hsehv_core.share.package_file`)."""
+    return package_file('hsehv_analysis', 'config/limits.yaml')
 
 
 def _parse(name: str, body: Any) -> LimitPreset:

@@ -11,6 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hsehv_core.share import package_file
+
 from .launch_plan import NodeSpec
 
 
@@ -32,10 +34,8 @@ def executable(package: str, name: str) -> Path:
 
 
 def config_file(package: str, name: str) -> Path:
-    """A package's installed ``config/<name>``."""
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory(package)) / 'config' / name
+    """A package's ``config/<name>`` (:func:`hsehv_core.share.package_file`)."""
+    return package_file(package, f'config/{name}')
 
 
 class NodeProcess:

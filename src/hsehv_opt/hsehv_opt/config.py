@@ -11,6 +11,7 @@ from typing import Any
 
 import yaml
 
+from hsehv_core.share import package_file
 from hsehv_opt.algorithms import GASettings
 from hsehv_opt.errors import InvalidInputError
 from hsehv_opt.objectives import OBJECTIVES, SimulationSettings
@@ -171,16 +172,9 @@ def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -
 
 
 def default_config_path() -> Path:
-    """config/optimiser.yaml: the installed share copy if present, else the source tree's."""
-    src = Path(__file__).resolve().parents[1] / 'config' / 'optimiser.yaml'
-    if src.exists():
-        return src
-    try:  # installed: share/hsehv_opt/config/optimiser.yaml
-        from ament_index_python.packages import get_package_share_directory  # type: ignore
-
-        return Path(get_package_share_directory('hsehv_opt')) / 'config' / 'optimiser.yaml'
-    except Exception:
-        return src
+    """config/optimiser.yaml of this copy of hsehv_opt (installed share, or the source tree when run
+    from source: :func:`hsehv_core.share.package_file`, the lookup the node uses too)."""
+    return package_file('hsehv_opt', 'config/optimiser.yaml')
 
 
 def load_config(path: str | Path | None = None, base: OptimiserConfig | None = None) -> OptimiserConfig:

@@ -14,15 +14,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from hsehv_core.paths import PathRefused, resolve_allowed as _resolve
+from hsehv_core.share import package_file
 
 __all__ = ['PathRefused', 'check_readable', 'check_writable', 'share_file']
 
 
 def share_file(package: str, relative: str) -> Path:
-    """``share/<package>/<relative>`` of the installed package."""
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory(package)) / relative
+    """``share/<package>/<relative>`` of the installed package (the source tree's when the package
+    runs from source): :func:`hsehv_core.share.package_file`."""
+    return package_file(package, relative)
 
 
 def check_readable(path: str | os.PathLike[str], *, allowed_dirs: Sequence[str] = (),
