@@ -45,7 +45,9 @@ def _code_matches(pattern: str) -> set[str]:
         for node in ast.walk(tree):
             if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant):
                 continue  # a docstring
-            if isinstance(node, (ast.Call, ast.Assign, ast.Return, ast.JoinedStr, ast.BinOp, ast.Raise)):
+            if isinstance(
+                node, (ast.Call, ast.Assign, ast.AnnAssign, ast.Return, ast.JoinedStr, ast.BinOp, ast.Raise)
+            ):
                 if re.search(pattern, ast.unparse(node)):
                     found.add(rel)
                     break
@@ -161,6 +163,21 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         'pq.write_table / write_csv',
         _code_matches(r'\b(pq|parquet)\.write_table\(|pacsv\.write_csv\('),
         {CORE + 'tables.py'},
+    ),
+    (
+        'node ranges of the car',
+        '1.0e9 / 1.0e7 / 1.0e6 / 1.0e5 range literals',
+        _code_matches(
+            r'\bhigh=(1000000\.0|10000000\.0|1000000000\.0)\b'
+            r'|\((0\.0|1\.0), (100000\.0|10000000\.0|1000000000\.0)\)'
+        ),
+        {'hsehv_sim/hsehv_sim/car.py'},
+    ),
+    (
+        "the optimiser's request fields",
+        "a list of the request's field names",
+        _code_matches(r"'lower_shoe_distance', 'speed'"),
+        {'hsehv_opt/hsehv_opt/config.py'},
     ),
     ('Dask client', 'LocalCluster(', _code_matches(r'\bLocalCluster\('), {CORE + 'cluster.py'}),
 ]

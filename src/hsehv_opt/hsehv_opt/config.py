@@ -138,6 +138,16 @@ class OptimiserConfig:
 _TUPLE_FIELDS = {'lower', 'upper', 'verify_loads', 'reference_grid'}
 #: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
 NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs'})
+REQUEST_FIELDS = (
+    'lower', 'upper', 'mass', 'inertia', 'rated_load', 'lower_shoe_distance', 'speed', 'amplitude',
+    'wavelength', 'min_frequency', 'objective', 'coupled_frequencies', 'use_d3', 'train_samples',
+    'test_samples', 'surrogate', 'r2_threshold', 'algorithm', 'population', 'generations', 'crossover',
+    'mutation', 'seed', 'weight',
+)
+"""The OptimiserConfig fields an Optimise request (service and action, the same fields in this order)
+may set; tests/hsehv_opt/test_request_fields.py checks the .srv, the .action and the node against it."""
+REQUEST_NODE_FIELDS = ('max_pareto', 'pareto_csv', 'ride_path', 'ride_topic')
+"""The request fields that the node reads itself (after REQUEST_FIELDS in the .srv and the .action)."""
 
 
 def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:

@@ -114,6 +114,20 @@ def shoe_input_matrix(l1, l2) -> np.ndarray:
     return b
 
 
+CAR_RANGES: dict[str, tuple[float, float]] = {
+    'm': (1.0, 1.0e6),
+    'J': (1.0, 1.0e7),
+    'k': (1.0, 1.0e9),
+    'c': (0.0, 1.0e7),
+    'l1': (0.01, 50.0),
+    'l2': (0.01, 50.0),
+    'load': (0.0, 1.0e5),
+}
+"""The ranges a node accepts for each car parameter [kg, kg m^2, N/m, N s/m, m, m, kg]: the
+simulator's parameters, and the optimiser's bounds, car and Evaluate requests (one table)."""
+SHOE_DISTANCE_RANGE = (CAR_RANGES['l1'][0] + CAR_RANGES['l2'][0], CAR_RANGES['l1'][1] + CAR_RANGES['l2'][1])
+"""Range of the shoe distance L = l1 + l2 [m]."""
+
 KLK2 = CarParameters(m=1535.0, J=8090.0, k=1.0e5, c=1000.0, l1=2.8, l2=3.7)
 """The KLK2 high-speed elevator of the paper's Table 1 (initial design, empty car)."""
 

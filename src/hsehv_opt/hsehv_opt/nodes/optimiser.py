@@ -33,6 +33,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +48,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from hsehv_core.text import one_line
-from hsehv_opt.config import OptimiserConfig, from_mapping
+from hsehv_opt.config import NODE_ONLY_KEYS, REQUEST_FIELDS, OptimiserConfig, from_mapping
 from hsehv_opt.errors import CancelledError, InvalidInputError, OptimiserError
 from hsehv_opt.evaluation import WorkerProcess
 from hsehv_opt.nodes.ride_services import RideServices
@@ -56,6 +57,7 @@ from hsehv_opt.workflow import check_work, evaluate_design, run
 from hsehv_ros.entry import run as run_node
 from hsehv_ros.parameters import ParameterError, Parameters, Spec, check
 from hsehv_ros.paths import PathRefused, check_writable
+from hsehv_sim.car import CAR_RANGES, SHOE_DISTANCE_RANGE
 
 PROGRESS_PERIOD = 0.1
 """Shortest wall time between two progress reports of one phase [s] (at most 10 per second)."""
@@ -64,27 +66,23 @@ PROGRESS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 CLOSE_WAIT = 1.5
 """Longest wait of a shutdown for the running optimisation to stop [s]."""
 
-K_RANGE = (1.0, 1.0e9)
-C_RANGE = (0.0, 1.0e7)
-L_RANGE = (0.02, 100.0)
-"""Ranges of k [N/m], c [N s/m] and L [m] for bounds and evaluated designs: the simulator's k, c and
-l1 + l2 ranges (hsehv_sim config/simulator.yaml, simulator node DESIGN)."""
+K_RANGE = CAR_RANGES['k']
+C_RANGE = CAR_RANGES['c']
+L_RANGE = SHOE_DISTANCE_RANGE
+"""Ranges of k [N/m], c [N s/m] and L [m] for bounds and evaluated designs: the simulator's
+(:data:`hsehv_sim.car.CAR_RANGES`, the table the simulator node's parameters use)."""
 
 SPECS = (
     Spec(name='lower', description='lower bounds of k, c, L', unit='N/m, N s/m, m'),
     Spec(name='upper', description='upper bounds of k, c, L', unit='N/m, N s/m, m'),
-    Spec(name='mass', description='empty car mass m', unit='kg', low=1.0, high=1.0e6),
-    Spec(name='inertia', description='moment of inertia J', unit='kg m^2', low=1.0, high=1.0e7),
-    Spec(
-        name='rated_load', description='rated load for the eq 21 constraints', unit='kg', low=0.0, high=1.0e5
-    ),
-    Spec(
-        name='lower_shoe_distance',
-        description='l2, mass centre to lower shoes (l1 = L - l2)',
-        unit='m',
-        low=0.01,
-        high=50.0,
-    ),
+    Spec(name='mass', description='empty car mass m', unit='kg', low=CAR_RANGES['m'][0],
+         high=CAR_RANGES['m'][1]),
+    Spec(name='inertia', description='moment of inertia J', unit='kg m^2', low=CAR_RANGES['J'][0],
+         high=CAR_RANGES['J'][1]),
+    Spec(name='rated_load', description='rated load for the eq 21 constraints', unit='kg',
+         low=CAR_RANGES['load'][0], high=CAR_RANGES['load'][1]),
+    Spec(name='lower_shoe_distance', description='l2, mass centre to lower shoes (l1 = L - l2)', unit='m',
+         low=CAR_RANGES['l2'][0], high=CAR_RANGES['l2'][1]),
     Spec(name='speed', description='rated speed', unit='m/s', low=0.01, high=30.0),
     Spec(name='amplitude', description='rail deviation amplitude A1', unit='m', low=1.0e-6, high=0.1),
     Spec(name='wavelength', description='rail profile wavelength', unit='m', low=0.01, high=100.0),
@@ -154,26 +152,14 @@ SPECS = (
         description="directories a request's pareto_csv may be written in; empty: any writable folder",
     ),
 )
-NODE_ONLY = ('max_pareto', 'pareto_dirs')
-"""Parameters of the node itself, not of the workflow config."""
 _SPEC = {s.name: s for s in SPECS}
 
-REQUEST_FLOATS = (
-    'mass',
-    'inertia',
-    'rated_load',
-    'lower_shoe_distance',
-    'speed',
-    'amplitude',
-    'wavelength',
-    'min_frequency',
-    'r2_threshold',
-    'crossover',
-    'mutation',
-    'weight',
-)
-REQUEST_INTS = ('train_samples', 'test_samples', 'population', 'generations')
-REQUEST_STRINGS = ('objective', 'surrogate', 'algorithm')
+_KIND = {f.name: type(getattr(OptimiserConfig(), f.name)) for f in fields(OptimiserConfig)}
+REQUEST_FLOATS = tuple(n for n in REQUEST_FIELDS if _KIND[n] is float)
+REQUEST_INTS = tuple(n for n in REQUEST_FIELDS if _KIND[n] is int and n != 'seed')  # seed: negative = default
+REQUEST_STRINGS = tuple(n for n in REQUEST_FIELDS if _KIND[n] is str)
+"""The request fields of :data:`hsehv_opt.config.REQUEST_FIELDS` by their OptimiserConfig type: 0 (or
+empty) keeps the node's value; lower/upper, seed and the flags are handled by name."""
 
 
 def _field(name: str, kind: str, value):
@@ -328,7 +314,7 @@ class OptimiserNode(Node):
     # -- parameters -> config -----------------------------------------------------------------
     @staticmethod
     def _config_from(values: dict) -> OptimiserConfig:
-        data = {k: v for k, v in values.items() if k not in NODE_ONLY}
+        data = {k: v for k, v in values.items() if k not in NODE_ONLY_KEYS}
         check_bounds(list(data['lower']), list(data['upper']))
         cfg = from_mapping(data).validate()
         check_work(cfg)
@@ -563,8 +549,8 @@ class OptimiserNode(Node):
             for name, v, (lo, hi) in (
                 ('k', req.k, K_RANGE),
                 ('c', req.c, C_RANGE),
-                ('shoe_distance', req.shoe_distance, (l2 + 0.01, l2 + 50.0)),
-                ('load', req.load, (0.0, 1.0e5)),
+                ('shoe_distance', req.shoe_distance, (l2 + CAR_RANGES['l1'][0], l2 + CAR_RANGES['l1'][1])),
+                ('load', req.load, CAR_RANGES['load']),
             ):
                 if not (math.isfinite(v) and lo <= v <= hi):
                     unit = {'k': 'N/m', 'c': 'N s/m', 'shoe_distance': 'm', 'load': 'kg'}[name]

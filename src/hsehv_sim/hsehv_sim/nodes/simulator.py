@@ -28,7 +28,7 @@ from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
-from ..car import CarParameters
+from ..car import CAR_RANGES, CarParameters
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
 from ..statespace import CarSystem, point_row
@@ -36,16 +36,19 @@ from ..statespace import CarSystem, point_row
 GRAPH_PERIOD = 0.5
 """Wall period of the graph checks: excitation publisher gone, second publishers [s]."""
 
-DESIGN = (
-    Spec(name='m', description='empty car mass', unit='kg', low=1.0, high=1.0e6),
-    Spec(name='J', description='moment of inertia about the mass centre', unit='kg m^2', low=1.0, high=1.0e7),
-    Spec(name='k', description='guide-shoe stiffness', unit='N/m', low=1.0, high=1.0e9),
-    Spec(name='c', description='guide-shoe damping', unit='N s/m', low=0.0, high=1.0e7),
-    Spec(name='l1', description='mass centre to upper shoes', unit='m', low=0.01, high=50.0),
-    Spec(name='l2', description='mass centre to lower shoes', unit='m', low=0.01, high=50.0),
-    Spec(name='load', description='passenger load added to the mass', unit='kg', low=0.0, high=1.0e5),
+DESIGN = tuple(
+    Spec(name=name, description=description, unit=unit, low=CAR_RANGES[name][0], high=CAR_RANGES[name][1])
+    for name, description, unit in (
+        ('m', 'empty car mass', 'kg'),
+        ('J', 'moment of inertia about the mass centre', 'kg m^2'),
+        ('k', 'guide-shoe stiffness', 'N/m'),
+        ('c', 'guide-shoe damping', 'N s/m'),
+        ('l1', 'mass centre to upper shoes', 'm'),
+        ('l2', 'mass centre to lower shoes', 'm'),
+        ('load', 'passenger load added to the mass', 'kg'),
+    )
 )
-"""The car: also the ranges the optimiser checks Evaluate requests against."""
+"""The car, with the ranges of :data:`hsehv_sim.car.CAR_RANGES` (the optimiser checks against them too)."""
 
 SPECS = DESIGN + (
     Spec(
