@@ -7,6 +7,7 @@
   <maintainer email="maintainers@hsehv.org">hsehv maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hsehv_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>hsehv_ros</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -21,6 +22,10 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@hsehv.org">hsehv maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hsehv_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
@@ -22,6 +23,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <exec_depend>hsehv_ros</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

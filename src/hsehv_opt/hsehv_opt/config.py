@@ -11,6 +11,7 @@ from typing import Any
 
 import yaml
 
+from hsehv_core.share import package_file
 from hsehv_opt.algorithms import GASettings
 from hsehv_opt.errors import InvalidInputError
 from hsehv_opt.objectives import OBJECTIVES, SimulationSettings
@@ -137,6 +138,16 @@ class OptimiserConfig:
 _TUPLE_FIELDS = {'lower', 'upper', 'verify_loads', 'reference_grid'}
 #: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
 NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs'})
+REQUEST_FIELDS = (
+    'lower', 'upper', 'mass', 'inertia', 'rated_load', 'lower_shoe_distance', 'speed', 'amplitude',
+    'wavelength', 'min_frequency', 'objective', 'coupled_frequencies', 'use_d3', 'train_samples',
+    'test_samples', 'surrogate', 'r2_threshold', 'algorithm', 'population', 'generations', 'crossover',
+    'mutation', 'seed', 'weight',
+)
+"""The OptimiserConfig fields an Optimise request (service and action, the same fields in this order)
+may set; tests/hsehv_opt/test_request_fields.py checks the .srv, the .action and the node against it."""
+REQUEST_NODE_FIELDS = ('max_pareto', 'pareto_csv', 'ride_path', 'ride_topic')
+"""The request fields that the node reads itself (after REQUEST_FIELDS in the .srv and the .action)."""
 
 
 def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:
@@ -171,16 +182,9 @@ def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -
 
 
 def default_config_path() -> Path:
-    """config/optimiser.yaml: the installed share copy if present, else the source tree's."""
-    src = Path(__file__).resolve().parents[1] / 'config' / 'optimiser.yaml'
-    if src.exists():
-        return src
-    try:  # installed: share/hsehv_opt/config/optimiser.yaml
-        from ament_index_python.packages import get_package_share_directory  # type: ignore
-
-        return Path(get_package_share_directory('hsehv_opt')) / 'config' / 'optimiser.yaml'
-    except Exception:
-        return src
+    """config/optimiser.yaml of this copy of hsehv_opt (installed share, or the source tree when run
+    from source: :func:`hsehv_core.share.package_file`, the lookup the node uses too)."""
+    return package_file('hsehv_opt', 'config/optimiser.yaml')
 
 
 def load_config(path: str | Path | None = None, base: OptimiserConfig | None = None) -> OptimiserConfig:
