@@ -36,3 +36,29 @@ def test_front_tick_labels_do_not_overlap(span):
     plt.close(fig)
     if span == 2e-5:
         assert plain > 0  # the default ticks of the demo's old front did overlap
+
+
+def test_before_and_after_traces_share_one_acceleration_scale():
+    """The 'after' trip vibrates ten times less: both panels still show the same y range."""
+    from types import SimpleNamespace
+
+    from hsehv_bringup.report import before_after_figure
+
+    t = np.linspace(0.0, 20.0, 2001)
+
+    def trip(name, amplitude):
+        rq = SimpleNamespace(
+            boundary_times=[2.0, 8.0, 12.0, 18.0],
+            y=SimpleNamespace(max_peak_to_peak=2 * amplitude, a95_peak_to_peak=1.5 * amplitude),
+        )
+        return {'name': name, 'state': {'trip_time': t, 'floor_acceleration': amplitude * np.sin(7 * t)},
+                'bag_result': rq}
+
+    fig = before_after_figure(trip('before', 0.2), trip('after', 0.02))
+    try:
+        top, bottom = fig.axes[:2]
+        fig.canvas.draw()
+        assert top.get_ylim() == bottom.get_ylim()
+        assert top.get_ylim()[1] >= 0.2 and top.get_xlim() == bottom.get_xlim()
+    finally:
+        plt.close(fig)

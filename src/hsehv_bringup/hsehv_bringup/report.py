@@ -52,6 +52,33 @@ def readable_axes(ax, nx: int = 5, ny: int = 5) -> None:
         axis.set_major_formatter(fmt)
 
 
+def before_after_figure(before: dict, after: dict):
+    """The floor acceleration of the two trips with their boundaries, one above the other on the same
+    time and acceleration scales (an engineer compares them by eye)."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True, sharey=True)
+    for a, trip in zip(ax, (before, after)):
+        st, rq = trip['state'], trip['bag_result']
+        a.plot(st['trip_time'], st['floor_acceleration'], lw=0.5, label='floor acceleration y (unweighted)')
+        for i, tb in enumerate(rq.boundary_times):
+            a.axvline(tb, color='0.3', ls='--', lw=0.7)
+            a.annotate(str(i), (tb, 1.01), xycoords=('data', 'axes fraction'), fontsize=8)
+        a.set_ylabel('[m/s^2]')
+        a.set_title(
+            f'{trip["name"]}: ISO max pk-pk (Wd) {rq.y.max_peak_to_peak:.4f} m/s^2, '
+            f'A95 {rq.y.a95_peak_to_peak:.4f} m/s^2',
+            fontsize=9,
+        )
+        a.grid(alpha=0.3)
+    ax[1].set_xlabel('trip time [s]')
+    fig.tight_layout()
+    return fig
+
+
 def _plots(out: Path, before: dict, after: dict, opt) -> list[Path]:
     import matplotlib
 
@@ -69,23 +96,7 @@ def _plots(out: Path, before: dict, after: dict, opt) -> list[Path]:
         src = BagSource(Path(trip['bag']), topic='/car/imu')
         for run in iter_runs(src.chunks(), AnalysisOptions(keep_traces=True)):
             paths += plot_run(run, figs, stem=f'trip_{trip["name"]}')
-    # before/after traces with the boundaries
-    fig, ax = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for a, trip in zip(ax, (before, after)):
-        st, rq = trip['state'], trip['bag_result']
-        a.plot(st['trip_time'], st['floor_acceleration'], lw=0.5, label='floor acceleration y (unweighted)')
-        for i, tb in enumerate(rq.boundary_times):
-            a.axvline(tb, color='0.3', ls='--', lw=0.7)
-            a.annotate(str(i), (tb, 1.01), xycoords=('data', 'axes fraction'), fontsize=8)
-        a.set_ylabel('[m/s^2]')
-        a.set_title(
-            f'{trip["name"]}: ISO max pk-pk (Wd) {rq.y.max_peak_to_peak:.4f} m/s^2, '
-            f'A95 {rq.y.a95_peak_to_peak:.4f} m/s^2',
-            fontsize=9,
-        )
-        a.grid(alpha=0.3)
-    ax[1].set_xlabel('trip time [s]')
-    fig.tight_layout()
+    fig = before_after_figure(before, after)
     p = figs / 'before_after.png'
     fig.savefig(p, dpi=120)
     plt.close(fig)
