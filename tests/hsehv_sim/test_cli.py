@@ -101,6 +101,19 @@ def test_evaluate_non_finite_numbers_refused_with_one_line(args, reason):
 
 
 @pytest.mark.parametrize(
+    'args',
+    [['--k', '1e300'], ['--amplitude', '1e300'], ['--amplitude', '1e300', '--json'], ['--m', '1e-300']],
+)
+def test_evaluate_overflowing_result_exits_2_with_the_reason(args):
+    """Finite inputs whose result overflows double precision: no nan printed, no numpy warning."""
+    res = run('evaluate', *args)
+    assert res.returncode == 2, (res.stdout[-500:], res.stderr[-2000:])
+    assert res.stdout == '' and 'Warning' not in res.stderr and 'Traceback' not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert 'not finite' in res.stderr, res.stderr
+
+
+@pytest.mark.parametrize(
     'args', [['--duration', '1e9'], ['--dt', '1e-12'], ['--duration', '1e6', '--dt', '1e-4']]
 )
 def test_evaluate_absurd_sizes_refused_before_allocating(args):

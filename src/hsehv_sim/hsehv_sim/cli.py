@@ -136,7 +136,25 @@ def _add_evaluate(sub) -> None:
 
 
 def evaluate(args) -> dict:
-    """Run the evaluate command and return its result as a dict."""
+    """Run the evaluate command and return its result as a dict; SimulatorError if a number of it
+    is not finite (inputs that overflow double precision, e.g. ``--k 1e300``)."""
+    with np.errstate(all='ignore'):  # an overflow is reported below, as one line
+        res = _evaluate(args)
+    for group in ('natural_frequencies_hz', None):
+        items = res[group].items() if group else res.items()
+        for key, value in items:
+            values = np.ravel(value) if isinstance(value, (int, float, list, tuple, np.ndarray)) else []
+            if len(values) and not np.all(np.isfinite(np.asarray(values, dtype=float))):
+                name = f'{group}.{key}' if group else key
+                msg = (
+                    f'result not finite ({name} = {", ".join(f"{v:g}" for v in values)}): the inputs '
+                    'overflow double precision; give physical values'
+                )
+                raise SimulatorError(msg)
+    return res
+
+
+def _evaluate(args) -> dict:
     car = CarParameters(m=args.m, J=args.J, k=args.k, c=args.c, l1=args.l1, l2=args.l2, load=args.load)
     check_size(args.duration, args.dt)
     resp = sine_response(
