@@ -37,6 +37,15 @@ def test_bad_input_exit_2_one_line(capsys, argv, reason):
     assert reason in err and len(err.splitlines()) == 1 and 'Traceback' not in err
 
 
+@pytest.mark.parametrize('design', [['--k', '1e300', '--c', '2000'], ['--k', '3e5', '--c', '1e300']])
+def test_evaluate_overflowing_result_exits_2_with_the_reason(design):
+    """Finite inputs whose true-model result overflows: exit 2 with one line, no nan, no warnings."""
+    proc = run_module('hsehv_opt', 'evaluate', *design, '--L', '6.5', timeout=300)
+    assert proc.returncode == 2, (proc.stdout[-500:], proc.stderr[-2000:])
+    err = proc.stderr.strip()
+    assert proc.stdout == '' and len(err.splitlines()) == 1 and 'not finite' in err, err
+
+
 @pytest.mark.slow  # a whole interpreter
 def test_argparse_errors_exit_2():
     proc = subprocess.run(

@@ -1,4 +1,5 @@
-# Progress of a running optimisation, one message per generation (and per phase change).
+# Progress of a running optimisation: one message at every phase change, and within a phase at most
+# one per 0.1 s (10 per second; a generation in between is not reported, the next message carries it).
 std_msgs/Header header        # wall-clock time of the report
 string phase                  # sampling, fitting, searching, verifying, done, cancelled or failed
 uint32 generation             # current generation (0 outside the search)

@@ -14,6 +14,7 @@ negative d1, R^2 far below the threshold).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -457,7 +458,14 @@ def evaluate_design(
     if x[0, 2] <= space.fixed.l2:
         raise InvalidInputError(f'L must exceed l2 = {space.fixed.l2:g} m')
     model = TrueModel(space, cfg.objective, cfg.simulation())
-    row = load_sweep(model, x[0], [float(load)])[0]
+    with np.errstate(all='ignore'):  # an overflow is reported below, as one line
+        row = load_sweep(model, x[0], [float(load)])[0]
+    true = {'d1': row.d1, 'f1': row.f1_decoupled, 'f2': row.f2_decoupled}
+    true |= {'f1 coupled': row.f1_coupled, 'f2 coupled': row.f2_coupled}
+    bad = [f'{name} = {value:g}' for name, value in true.items() if not math.isfinite(value)]
+    if bad:
+        msg = f'result not finite ({", ".join(bad)}): the inputs overflow double precision'
+        raise InvalidInputError(msg)
     d1s = float(surrogate.predict(x)[0]) if surrogate is not None else float('nan')
     return {
         'd1_true': row.d1,
