@@ -16,7 +16,7 @@ from .analysis import AnalysisOptions
 from .boundaries import MODES, BoundaryOptions
 from .cliargs import OneLineParser, finite
 from .diagnose import add_diagnosis_arguments, diagnose_file, diagnosis_options, finish_diagnosis
-from .errors import AnalysisError, ConfigError
+from .errors import AnalysisError, ConfigError, describe
 from .files import FileOptions, FileResult, analyse_path
 from .report import text_table
 from .sources import TIME_UNITS, SourceOptions
@@ -126,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         options = options_from(args)
         dopts = diagnosis_options(args) if args.diagnose else None
     except AnalysisError as err:
-        print(f'error: {err}', file=sys.stderr)
+        print(f'error: {describe(err)}', file=sys.stderr)
         return 2
     results: list[FileResult] = []
     files: list[dict[str, Any]] = []
@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
                 res = analyse_path(name, options=options)
             except AnalysisError as err:
                 failed += 1
-                line = str(err).splitlines()[0] if str(err) else type(err).__name__
+                line = describe(err).splitlines()[0] if str(err) else type(err).__name__
                 if not line.startswith(name):
                     line = f'{name}: {line}'
                 print(f'error: {line}', file=sys.stderr, flush=True)
@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         lift = finish_diagnosis(diags, dopts, args.plot, text=not args.json) if dopts is not None else None
     except AnalysisError as err:
-        print(f'error: {err}', file=sys.stderr)
+        print(f'error: {describe(err)}', file=sys.stderr)
         return 2
     if args.json:
         runs = [r for f in files for s in f['streams'] for r in s['runs']]

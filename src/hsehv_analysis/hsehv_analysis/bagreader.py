@@ -147,14 +147,11 @@ class BagSource:
             match = [c for c in conns if c.topic in (self.topic, '/' + self.topic.lstrip('/'))]
             if not match:
                 have = ', '.join(sorted({f'{c.topic} [{c.msgtype}]' for c in conns})) or 'none'
-                msg = f'{self.path}: topic {self.topic!r} not found (topics: {have})'
-                raise TopicNotFoundError(msg)
+                msg = f'{self.path}: topic {self.topic!r} not found ({len(conns)} connections in the bag)'
+                raise TopicNotFoundError(msg, detail=f'topics: {have}')
             if match[0].msgtype not in ACCEL_TYPES:
-                msg = (
-                    f'{self.path}: topic {self.topic!r} has type {match[0].msgtype}, '
-                    f'not one of {", ".join(ACCEL_TYPES)}'
-                )
-                raise TopicNotFoundError(msg)
+                msg = f'{self.path}: topic {self.topic!r} is not of a type in {", ".join(ACCEL_TYPES)}'
+                raise TopicNotFoundError(msg, detail=f'its type is {match[0].msgtype}')
         else:
             match = [c for c in conns if c.msgtype in ACCEL_TYPES]
             if not match:

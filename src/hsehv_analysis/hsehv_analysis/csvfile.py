@@ -27,7 +27,7 @@ import numpy.typing as npt
 from . import MG
 from .errors import ConfigError, RecordingError
 from .recording import Recording
-from .textio import CHUNK_ROWS, Table, column_name, iter_rows, sniff
+from .textio import CHUNK_ROWS, Table, column_detail, column_name, iter_rows, sniff
 
 if TYPE_CHECKING:
     from .sources import SourceOptions
@@ -109,8 +109,8 @@ def _column_ref(table: Table, ref: str, key: str) -> int:
     names = [h.strip().lower() for h in (table.header or [])]
     if ref.lower() not in names:
         have = ', '.join(table.header or []) or 'none (no header row: use column numbers)'
-        msg = f'--columns {key}={ref}: no such column in {table.path} (columns: {have})'
-        raise ConfigError(msg)
+        msg = f'--columns {key}={ref}: no such column in {table.path}'
+        raise ConfigError(msg, detail=f'columns: {have}')
     return names.index(ref.lower())
 
 
@@ -175,11 +175,12 @@ def csv_layout(path: Path, fmt: str = 'csv', options: SourceOptions | None = Non
         lay.fill = options.empty_cells == 'interpolate'
     if not lay.axes:
         have = ', '.join(table.header) if table.header else 'no header row'
+        shape = f'{len(table.header)} columns' if table.header else 'no header row'
         msg = (
-            f'{path}: no acceleration column found (columns: {have}); name them x, y, z (m/s^2) '
+            f'{path}: no acceleration column found ({shape}); name them x, y, z (m/s^2) '
             'or map them with --columns "t=NAME,x=NAME,y=NAME,z=NAME"'
         )
-        raise RecordingError(msg)
+        raise RecordingError(msg, detail=f'columns: {have}')
     if 'z' not in lay.axes:
         msg = (
             f'{path}: no vertical axis z (found {", ".join(sorted(lay.axes))}): runs are found from the '
@@ -321,7 +322,7 @@ def iter_csv(path: Path | str, layout: CsvLayout) -> Iterator[Recording]:
                 what = 'empty' if np.isnan(vals[bad.argmax(), time_pos]) else 'not finite'
                 where = f'line {rows.lines[bad.argmax()]}, column {column_name(table, layout.time)}'
                 msg = f'{path}: {where}: time {what}'
-                raise RecordingError(msg)
+                raise RecordingError(msg, detail=column_detail(table, layout.time))
         else:
             t = (index + np.arange(vals.shape[0])) / layout.sample_rate
         index += vals.shape[0]

@@ -6,14 +6,14 @@ and returns a :class:`FileResult`. Bad input raises a subclass of
 :class:`hsehv_analysis.errors.AnalysisError` whose message is one line naming the path; callers
 that process many files catch it per file (see ``__main__``)::
 
-    from hsehv_analysis.errors import AnalysisError
+    from hsehv_analysis.errors import AnalysisError, describe
     from hsehv_analysis.files import FileOptions, analyse_path
 
     for path in paths:
         try:
             result = analyse_path(path, options=FileOptions())
         except AnalysisError as err:
-            print(f'error: {err}')
+            print(f'error: {describe(err)}')
         else:
             doc = result.to_dict()
 """

@@ -36,7 +36,7 @@ from typing import Any
 from .analysis import AnalysisOptions, RunResult
 from .boundaries import MODES, BoundaryOptions
 from .cliargs import CONNECT_TIMEOUT_S, EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
-from .errors import AnalysisError, RecordingError, UnsupportedFormatError
+from .errors import AnalysisError, RecordingError, UnsupportedFormatError, describe
 from .files import FileOptions, FileResult, analyse_path
 from .sources import SourceOptions, detect_format
 
@@ -416,7 +416,7 @@ def run_row(run: RunResult) -> dict[str, Any]:
 def one_line(err: BaseException, path: str = '') -> str:
     """A one-line message for a file's error, without the path (the table has it) and without a
     traceback; errors that are not the library's own say "internal error"."""
-    text = str(err).strip().splitlines()[0] if str(err).strip() else ''
+    text = describe(err).strip().splitlines()[0] if str(err).strip() else ''
     if path and text.startswith(f'{path}: '):
         text = text[len(path) + 2:]
     if isinstance(err, AnalysisError):

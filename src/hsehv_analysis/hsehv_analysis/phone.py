@@ -149,8 +149,8 @@ def layout(table: Table, fmt: str) -> PhoneLayout:
                 'axis z; x and y are absent'
             )
             return out
-        msg = f'{path}: phyphox export without an acceleration column (columns: {", ".join(header)})'
-        raise RecordingError(msg)
+        msg = f'{path}: phyphox export without an acceleration column'
+        raise RecordingError(msg, detail=f'columns: {", ".join(header)}')
     if fmt == 'science_journal':
         out = PhoneLayout(fmt, time=0, time_scale=1e-3, gravity_included=True, fill=True)
         for a in 'xyz':

@@ -104,10 +104,16 @@ def sniff(path: Path, *, skip_lines: int = 0, delimiter: str | None = '') -> Tab
 
 
 def column_name(table: Table, index: int) -> str:
-    """Return the name of column index (0-based) for messages."""
-    if table.header and index < len(table.header):
-        return repr(table.header[index])
+    """Return the number (1-based) of column index (0-based) for messages: never its name, which was
+    read from the file (that goes in :func:`column_detail`)."""
     return f'{index + 1}'
+
+
+def column_detail(table: Table, index: int) -> str:
+    """The header name of column index (0-based), for an error's ``detail``; '' without a header."""
+    if table.header and index < len(table.header):
+        return f'column {index + 1} is {table.header[index]!r}'
+    return ''
 
 
 @dataclass
@@ -210,13 +216,13 @@ def _slow(
                     continue
                 where = f'{table.label}line {num}, column {column_name(table, c)}'
                 msg = f'{table.path}: {where}: empty cell{empty_hint}'
-                raise RecordingError(msg)
+                raise RecordingError(msg, detail=column_detail(table, c))
             try:
                 out[r, k] = converters[k](cell) if k in converters else float(cell)
             except (ValueError, OverflowError):
                 msg = f'{table.path}: {table.label}line {num}, column {column_name(table, c)}: not a number'
-                raise RecordingError(msg) from None
+                raise RecordingError(msg, detail=column_detail(table, c)) from None
     return out
 
 
-__all__ = ['CHUNK_ROWS', 'Rows', 'Table', 'column_name', 'head_lines', 'iter_rows', 'sniff']
+__all__ = ['CHUNK_ROWS', 'Rows', 'Table', 'column_detail', 'column_name', 'head_lines', 'iter_rows', 'sniff']
