@@ -55,6 +55,8 @@ class Spec:
     read_only: bool = False
     kind: str | None = None
     """One of :data:`KINDS`; ``None``: from the YAML default."""
+    topic: bool = False
+    """The value (each item of a list) is a topic name, checked by rclpy's rules; '' is allowed."""
 
     def __post_init__(self) -> None:
         if self.kind is not None and self.kind not in KINDS:
@@ -128,6 +130,10 @@ def check(spec: Spec, kind: str, value: Any) -> Any:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
             raise refuse(f'expected a list, got {type(value).__name__}')
         value = [check(Spec(name=spec.name, description=''), inner, v) for v in value]
+    if spec.topic:
+        for name in value if isinstance(value, list) else [value]:
+            if name:
+                check_topic_name(name, f'parameter {spec.name}')
     if spec.choices:
         items = value if isinstance(value, list) else [value]
         bad = [v for v in items if v not in spec.choices]
@@ -140,6 +146,25 @@ def check(spec: Spec, kind: str, value: Any) -> Any:
             unit = f' {spec.unit}' if spec.unit and spec.unit != '1' else ''
             raise refuse(f'{value} is outside [{low:g}, {high:g}]{unit}')
     return value
+
+
+def check_topic_name(name: str, what: str) -> str:
+    """``name`` if rclpy accepts it as a topic name (relative, private ``~/`` or absolute, with
+    substitutions), else :class:`ParameterError` naming ``what`` and rclpy's reason, one line."""
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+    from rclpy.validate_topic_name import validate_topic_name
+
+    try:
+        validate_topic_name(name)
+        validate_full_topic_name(expand_topic_name(name, 'node', '/'))
+    except Exception as exc:  # noqa: BLE001 - rclpy raises its own types (InvalidTopicNameException, ValueError)
+        lines = str(exc).splitlines()
+        reason = lines[0].removeprefix('Invalid topic name: ').rstrip(':') if lines else type(exc).__name__
+        reason = reason.split(', at /')[0]  # rcl's source location
+        msg = f'{what}: {name!r} is not a valid topic name ({reason})'
+        raise ParameterError(msg) from None
+    return name
 
 
 def _descriptor(spec: Spec, kind: str) -> ParameterDescriptor:

@@ -58,7 +58,7 @@ NAME = 'analyser'
 KINDS = ('imu', 'accel', 'car_state')
 
 SPECS = [
-    Spec(name='topic', description='acceleration topic', read_only=True),
+    Spec(name='topic', description='acceleration topic', read_only=True, topic=True),
     Spec(name='type', description='message type of the topic', choices=KINDS, read_only=True),
     Spec(
         name='reliability',
@@ -86,6 +86,7 @@ SPECS = [
         name='sound_topic',
         description='std_msgs/Float64 sound level topic [dB(A)]; empty: none',
         read_only=True,
+        topic=True,
     ),
     Spec(
         name='sample_rate',

@@ -50,6 +50,7 @@ SPECS = [
         description='topics to record (any message type, written raw)',
         kind='str_list',
         read_only=True,
+        topic=True,
     ),
     Spec(
         name='output',

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from hsehv_ros.entry import run
-from hsehv_ros.parameters import Parameters, Spec
+from hsehv_ros.parameters import Parameters, Spec, check_topic_name
 from hsehv_ros.paths import PathRefused, check_readable
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns
@@ -189,6 +189,7 @@ def parse_wait_for(entries: list[str]) -> dict[str, int]:
         topic = topic.strip()
         if not topic:
             raise ValueError(f'wait_for entry {entry!r}: expected topic=count')
+        check_topic_name(topic, f'wait_for entry {entry!r}')
         try:
             n = int(count) if sep else 1
         except ValueError:
