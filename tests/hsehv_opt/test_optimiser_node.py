@@ -61,6 +61,17 @@ def optimiser(start_node, rclpy_node):
 
 
 @pytest.fixture
+def writing_optimiser(start_node, rclpy_node, tmp_path):
+    """The node with one folder a request may write its Pareto CSV in: ``tmp_path / 'allowed'``."""
+    allowed = tmp_path / 'allowed'
+    allowed.mkdir()
+    proc = start_node('hsehv_opt', 'optimiser', '--ros-args', '-p', f'pareto_dirs:=["{allowed}"]')
+    node, clients = _clients(rclpy_node, proc)
+    node.allowed = allowed
+    return node, clients
+
+
+@pytest.fixture
 def slow_optimiser(start_node, rclpy_node):
     return _clients(rclpy_node, start_node('hsehv_opt', 'optimiser', '--ros-args', *SLOW))
 
@@ -91,9 +102,9 @@ def goal(**fields):
     return g
 
 
-def test_optimise_thinned_front_csv_and_throttled_progress(optimiser, tmp_path):
-    node, cl = optimiser
-    path = tmp_path / 'front.csv'
+def test_optimise_thinned_front_csv_and_throttled_progress(writing_optimiser):
+    node, cl = writing_optimiser
+    path = node.allowed / 'front.csv'
     res = call(
         node,
         cl['optimise'],
@@ -273,9 +284,7 @@ INVALID = [
     (dict(wavelength=1e-9), 'wavelength: 1e-09 is outside'),
     (dict(generations=10_000_000), 'generations: 10000000 is outside'),
     (dict(max_pareto=10_000_000), 'max_pareto'),
-    (dict(pareto_csv='/dev/null'), 'not a regular file'),
-    (dict(pareto_csv='/etc/passwd'), '.csv'),
-    (dict(pareto_csv='/nonexistent/front.csv'), 'does not exist'),
+    (dict(pareto_csv='/tmp/front.csv'), 'allows no folder for it (parameter pareto_dirs)'),
     (dict(ride_path='/nonexistent/ride.mcap'), 'no such file'),
     (dict(ride_path='/dev/null'), 'not a regular file'),
     (dict(ride_topic='/car/imu'), 'ride_topic needs ride_path'),
@@ -287,8 +296,7 @@ def test_invalid_requests_refused_and_node_keeps_serving(optimiser, tmp_path):
     from hsehv_msgs.srv import Evaluate
 
     node, cl = optimiser
-    (tmp_path / 'dir.csv').mkdir()
-    for fields, reason in INVALID + [(dict(pareto_csv=str(tmp_path / 'dir.csv')), 'not a regular file')]:
+    for fields, reason in INVALID:
         res = call(node, cl['optimise'], optimise_request(**fields))
         assert not res.success and reason in res.message, (fields, res.message)
         assert res.message.startswith('invalid request: '), res.message
@@ -305,6 +313,76 @@ def test_invalid_requests_refused_and_node_keeps_serving(optimiser, tmp_path):
         assert not bad.success and needle in bad.message, (k, c, L, load, bad.message)
         assert math.isnan(bad.d1_true)
     assert node.proc.proc.poll() is None
+
+
+def test_pareto_csv_refused_by_default(optimiser, tmp_path):
+    """With the default pareto_dirs: [] a request may write no file at all, even an existing one."""
+    node, cl = optimiser
+    existing = tmp_path / 'mine.csv'
+    existing.write_text('a,b\n1,2\n')
+    for target in (existing, tmp_path / 'new.csv'):
+        res = call(node, cl['optimise'], optimise_request(**FAST, pareto_csv=str(target)))
+        assert not res.success and 'pareto_dirs' in res.message, res.message
+    assert existing.read_text() == 'a,b\n1,2\n' and not (tmp_path / 'new.csv').exists()
+
+
+def test_pareto_csv_only_new_files_inside_the_allowed_folder(writing_optimiser, tmp_path):
+    """Inside pareto_dirs only, after .. and symlinks are resolved; never over an existing file."""
+    node, cl = writing_optimiser
+    allowed = node.allowed
+    outside = tmp_path / 'outside'
+    outside.mkdir()
+    existing = allowed / 'existing.csv'
+    existing.write_text('k,c\n1,2\n')
+    victim = outside / 'victim.csv'
+    victim.write_text('keep\n')
+    (allowed / 'link.csv').symlink_to(victim)
+    (allowed / 'dangling.csv').symlink_to(outside / 'created.csv')
+    (allowed / 'sub').symlink_to(outside, target_is_directory=True)
+    (allowed / 'dir.csv').mkdir()
+    cases = [
+        (existing, 'exists, and overwriting is not allowed'),
+        (allowed / '..' / 'outside' / 'new.csv', 'outside the allowed directories'),
+        (allowed / '..' / 'escape.csv', 'outside the allowed directories'),
+        (allowed / 'link.csv', 'outside the allowed directories'),
+        (allowed / 'dangling.csv', 'outside the allowed directories'),
+        (allowed / 'sub' / 'new.csv', 'outside the allowed directories'),
+        (allowed / 'dir.csv', 'not a regular file'),
+        (allowed / 'front.txt', '.csv'),
+        (allowed / 'missing' / 'front.csv', 'does not exist'),
+    ]
+    for path, reason in cases:
+        res = call(node, cl['optimise'], optimise_request(**FAST, pareto_csv=str(path)))
+        assert not res.success and reason in res.message, (path, res.message)
+        assert res.message.startswith('invalid request: '), res.message
+    # the action takes the same rule
+    sent = cl['action'].send_goal_async(goal(**FAST, pareto_csv=str(existing)))
+    assert node.spin_until(sent.done, 20.0) and sent.result().accepted
+    fut = sent.result().get_result_async()
+    assert node.spin_until(fut.done, 60.0), node.proc.output()
+    result = fut.result().result
+    assert not result.success and 'overwriting is not allowed' in result.message, result.message
+    assert existing.read_text() == 'k,c\n1,2\n' and victim.read_text() == 'keep\n'
+    assert not (outside / 'created.csv').exists() and not (outside / 'new.csv').exists()
+    assert not (tmp_path / 'escape.csv').exists()
+    # a new file inside the folder is written
+    new = allowed / 'front.csv'
+    res = call(node, cl['optimise'], optimise_request(**FAST, pareto_csv=str(new)), timeout=120.0)
+    assert res.success, res.message
+    assert len(list(csv.DictReader(new.open()))) == res.pareto_size > 0
+
+
+def test_pareto_overwrite_allowed_by_the_operator(start_node, rclpy_node, tmp_path):
+    proc = start_node(
+        'hsehv_opt', 'optimiser', '--ros-args', '-p', f'pareto_dirs:=["{tmp_path}"]',
+        '-p', 'pareto_overwrite:=true',
+    )
+    node, cl = _clients(rclpy_node, proc)
+    existing = tmp_path / 'front.csv'
+    existing.write_text('old\n')
+    res = call(node, cl['optimise'], optimise_request(**FAST, pareto_csv=str(existing)), timeout=120.0)
+    assert res.success, res.message
+    assert len(list(csv.DictReader(existing.open()))) == res.pareto_size > 0
 
 
 @pytest.mark.parametrize(

@@ -37,4 +37,5 @@ optimiser:
     weight: 0.6                         # lambda of eq 36
     verify_loads: [0.0, 400.0, 800.0, 1200.0, 1600.0]
     max_pareto: 100                     # node only: most Pareto designs in a response (evenly thinned along d1)
-    pareto_dirs: []                     # node only: folders a request's pareto_csv may name; empty: any writable one
+    pareto_dirs: []                     # node only, read-only: folders a request's pareto_csv may write in; empty: refused
+    pareto_overwrite: false             # node only, read-only: a request's pareto_csv may replace an existing file

@@ -136,7 +136,7 @@ class OptimiserConfig:
 
 _TUPLE_FIELDS = {'lower', 'upper', 'verify_loads', 'reference_grid'}
 #: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
-NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs'})
+NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs', 'pareto_overwrite'})
 
 
 def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:

@@ -17,8 +17,9 @@ One run at a time: a request while one runs is refused (success = false), never 
 request fields take the node's parameters (defaults in config/optimiser.yaml); the others are checked
 against the same ranges as the parameters. The response holds at most ``max_pareto`` designs, evenly
 thinned along d1 (``pareto_size`` gives the whole count); ``pareto_csv`` writes the whole front to a
-CSV file. A result that cannot be trusted (negative or non-finite d1, R^2 far below the threshold) is
-returned with success = false and the reason.
+new CSV file inside a folder of ``pareto_dirs`` (none by default: refused), over an existing file only
+with ``pareto_overwrite``. A result that cannot be trusted (negative or non-finite d1, R^2 far below
+the threshold) is returned with success = false and the reason.
 
 Services and the action sit in a reentrant callback group on a multi-threaded executor, so evaluate
 and cancel are answered while an optimisation runs. New requests that run the workflow (e.g. an
@@ -54,7 +55,7 @@ from hsehv_opt.objectives import OBJECTIVES, natural_frequencies
 from hsehv_opt.workflow import check_work, evaluate_design, run
 from hsehv_ros.entry import run as run_node
 from hsehv_ros.parameters import ParameterError, Parameters, Spec, check
-from hsehv_ros.paths import PathRefused, check_writable
+from hsehv_ros.paths import PathRefused, check_writable, open_new
 
 PROGRESS_PERIOD = 0.1
 """Shortest wall time between two progress reports of one phase [s] (at most 10 per second)."""
@@ -150,10 +151,17 @@ SPECS = (
     Spec(
         name='pareto_dirs',
         kind='str_list',
-        description="directories a request's pareto_csv may be written in; empty: any writable folder",
+        description="directories a request's pareto_csv may be written in; empty: pareto_csv is refused",
+        read_only=True,
+    ),
+    Spec(
+        name='pareto_overwrite',
+        kind='bool',
+        description="a request's pareto_csv may replace an existing file",
+        read_only=True,
     ),
 )
-NODE_ONLY = ('max_pareto', 'pareto_dirs')
+NODE_ONLY = ('max_pareto', 'pareto_dirs', 'pareto_overwrite')
 """Parameters of the node itself, not of the workflow config."""
 _SPEC = {s.name: s for s in SPECS}
 
@@ -391,7 +399,11 @@ class OptimiserNode(Node):
         text = req.pareto_csv.strip()
         if not text:
             return None
-        path = check_writable(text, allowed_dirs=list(self.params['pareto_dirs']))
+        if not self.params['pareto_dirs']:
+            msg = f'{text}: pareto_csv is refused: the node allows no folder for it (parameter pareto_dirs)'
+            raise PathRefused(msg)
+        overwrite = bool(self.params['pareto_overwrite'])
+        path = check_writable(text, allowed_dirs=list(self.params['pareto_dirs']), overwrite=overwrite)
         if path.suffix.lower() != '.csv':
             raise PathRefused(f'{text}: pareto_csv must name a .csv file')
         return path
@@ -463,7 +475,7 @@ class OptimiserNode(Node):
                 out.message = f'untrustworthy result: {"; ".join(problems)} ({out.message})'
             if csv_path is not None and out.success:
                 try:
-                    self._write_csv(csv_path, res, cfg)
+                    self._write_csv(csv_path, res, cfg, overwrite=bool(self.params['pareto_overwrite']))
                     out.message += f'; whole front ({len(res.front_X)} designs) written to {csv_path}'
                 except OSError as exc:
                     out.success = False
@@ -503,10 +515,10 @@ class OptimiserNode(Node):
         )
 
     @staticmethod
-    def _write_csv(path: Path, res, cfg: OptimiserConfig) -> None:
+    def _write_csv(path: Path, res, cfg: OptimiserConfig, *, overwrite: bool) -> None:
         _, f2 = natural_frequencies(res.front_X, cfg.space(), coupled=cfg.coupled_frequencies)
         order = np.argsort(res.front_F[:, 0], kind='stable')
-        with open(path, 'w', newline='') as handle:
+        with open_new(path, overwrite=overwrite, newline='') as handle:
             writer = csv.writer(handle)
             writer.writerow(['k_n_m', 'c_n_s_m', 'L_m', 'd1_m_s2', 'd2_hz', 'd3_hz'])
             for i in order:
