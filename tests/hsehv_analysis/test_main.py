@@ -73,7 +73,7 @@ def test_table_and_json(files: dict[str, Path], tmp_path: Path) -> None:
         ('flat.txt', [], 'no run'),
         ('notabag', [], 'not a rosbag2 bag'),
         ('bag', ['--topic', '/wrong'], 'not found'),
-        ('bag', ['--topic', '/car/sound'], 'has type'),
+        ('bag', ['--topic', '/car/sound'], 'its type is'),
         ('trip.txt', ['--limits', 'nonsense'], 'unknown limit preset'),
         ('trip.txt', ['--manual', '1,2'], 'four times'),
     ],
