@@ -41,7 +41,7 @@ from hsehv_core.tables import table_format, write_arrow_table
 
 from .analysis import AnalysisOptions, RunResult
 from .boundaries import MODES, BoundaryOptions
-from .errors import AnalysisError, RecordingError, UnsupportedFormatError
+from .errors import AnalysisError, RecordingError, UnsupportedFormatError, describe
 from .files import FileOptions, FileResult, analyse_path
 from .sources import SourceOptions, detect_format
 
@@ -382,7 +382,7 @@ def run_row(run: RunResult) -> dict[str, Any]:
 def one_line(err: BaseException, path: str = '') -> str:
     """A one-line message for a file's error, without the path (the table has it) and without a
     traceback; errors that are not the library's own say "internal error"."""
-    text = str(err).strip().splitlines()[0] if str(err).strip() else ''
+    text = describe(err).strip().splitlines()[0] if str(err).strip() else ''
     if path and text.startswith(f'{path}: '):
         text = text[len(path) + 2:]
     if isinstance(err, AnalysisError):

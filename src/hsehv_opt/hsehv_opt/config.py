@@ -137,7 +137,7 @@ class OptimiserConfig:
 
 _TUPLE_FIELDS = {'lower', 'upper', 'verify_loads', 'reference_grid'}
 #: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
-NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs'})
+NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs', 'pareto_overwrite'})
 REQUEST_FIELDS = (
     'lower', 'upper', 'mass', 'inertia', 'rated_load', 'lower_shoe_distance', 'speed', 'amplitude',
     'wavelength', 'min_frequency', 'objective', 'coupled_frequencies', 'use_d3', 'train_samples',
