@@ -406,3 +406,48 @@ def test_phone_at_26_hz_is_honest() -> None:
         assert any(w.startswith('spectrum: ') for w in dg['warnings']), dg['warnings']
     assert all(e['axis'] == 'z' for e in dg['events'])
     assert dg['modes'] == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed', [4, 5, 6])
+def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
+    """Three rides (up, down, up) over a rail with three sections off line: at least half of the rail
+    events lie at a crossing of a large joint step, none on x (sensor noise only), every joint found,
+    events ranked by severity with their signal-to-noise ratio and the runs that agree."""
+    sim_car = pytest.importorskip('hsehv_sim.car')
+    from hsehv_sim.motion import JerkLimitedTrip  # noqa: PLC0415
+    from hsehv_sim.rail import GuideRailProfile  # noqa: PLC0415
+    from hsehv_sim.ride import simulate_ride  # noqa: PLC0415
+
+    car = sim_car.KLK2
+    travel = 300.0
+    rail = GuideRailProfile(offset_sections=(60.0, 150.0, 235.0), seed=seed)
+    legs = ((1, 0.0), (-1, travel), (1, 0.0))
+    rides = [
+        simulate_ride(
+            car,
+            rail=rail,
+            motion=JerkLimitedTrip(travel=travel, speed=7.0, direction=d, start_height=h, dwell=3.0),
+            seed=10 * seed + i,
+        )
+        for i, (d, h) in enumerate(legs)
+    ]
+    opts = DiagnosisOptions(shoes=(car.l1, car.l2), modes=False, start_heights=tuple(h for _, h in legs))
+    diags = [diagnose_run(run_of(r.to_recording(f'sim {i}')), opts) for i, r in enumerate(rides)]
+    lift = diagnose_lift(diags, opts)
+    crossings = [c['centre_height_m'] for c in rides[0].joint_crossings(min_step=0.5e-3)]
+    rail_events = lift.rail_events
+    assert rail_events
+    at_joint = [e for e in rail_events if min(abs(e.height_m - h) for h in crossings) < 0.5]
+    assert len(at_joint) >= 0.5 * len(rail_events), [(e.kind, e.axis, round(e.height_m, 2)) for e in rail_events]
+    assert not [e for e in rail_events if e.axis == 'x']
+    assert not [e for d in diags for e in d.events if e.axis == 'x']
+    for d in diags:
+        assert d.noise_floors['x'] > 0 and all(e.snr >= d.event_min_snr[e.axis] for e in d.events)
+    joints = sorted({c['joint_height_m'] for c in rides[0].joint_crossings(min_step=0.5e-3)})
+    for h in joints:
+        assert min(abs(j.height_m - h) for j in lift.joints) < 0.5, (h, [j.height_m for j in lift.joints])
+    # ranked by severity, each with its confidence
+    assert [e.peak for e in rail_events] == sorted((e.peak for e in rail_events), reverse=True)
+    for e in rail_events:
+        assert e.snr > 0 and 2 <= e.n_runs <= e.n_runs_passing <= 3
