@@ -6,7 +6,8 @@ large steps), recorded at 256 Hz with 0.5 mg noise (``hsehv_sim.ride.simulate_ri
 against the truth: the first mode fitted to both runs together (error [%], the stated standard
 uncertainty [%], damping against the model's), the shoe distance the echo gives, the heights of the
 six joints on the rail (largest error [m]), joint crossings found as rail jolts, rail jolts that are
-no crossing of a large step, and the time of one diagnosis (per run and across runs) relative to
+no crossing of a large step, rail events (all, at a crossing of a large step, on the noise-only x
+axis), and the time of one diagnosis (per run and across runs) relative to
 the duration of the rides.
 
     python bench/diagnose.py --seeds 5 [--travel 300] [--speed 7]
@@ -70,6 +71,8 @@ def one(seed: int, travel: float, speed: float) -> dict:
     extra = sum(1 for e in jolts if not any(abs(e.height_m - c['centre_height_m']) < 0.5 for c in crossings))
     joint_truth = sorted({c['joint_height_m'] for c in crossings})
     joint_err = [min((abs(j.height_m - h) for j in lift.joints), default=float('inf')) for h in joint_truth]
+    centres = [c['centre_height_m'] for c in crossings]
+    at_joint = [e for e in lift.rail_events if centres and min(abs(e.height_m - h) for h in centres) < 0.5]
     duration = sum(r.t[-1] for r in rides)
     return {
         'seed': seed,
@@ -87,6 +90,9 @@ def one(seed: int, travel: float, speed: float) -> dict:
         'crossings': len(crossings),
         'crossings_found_as_rail_jolts': found,
         'rail_jolts_not_at_a_large_step': extra,
+        'rail_events': len(lift.rail_events),
+        'rail_events_at_a_large_step': len(at_joint),
+        'rail_events_x': sum(1 for e in lift.rail_events if e.axis == 'x'),
         'x_modes_reported': sum(1 for m in lift.modes if m.axis == 'x'),
         'diagnosis_s': elapsed,
         'diagnosis_time_per_ride_time': elapsed / duration,
@@ -118,6 +124,9 @@ def main() -> None:
                 'joints_found': sum(r['joints_found_within_0_5_m'] for r in rows),
                 'joints_true': sum(r['joints_true'] for r in rows),
                 'rail_jolts_not_at_a_large_step': sum(r['rail_jolts_not_at_a_large_step'] for r in rows),
+                'rail_events': sum(r['rail_events'] for r in rows),
+                'rail_events_at_a_large_step': sum(r['rail_events_at_a_large_step'] for r in rows),
+                'rail_events_x': sum(r['rail_events_x'] for r in rows),
                 'runs': rows,
             },
             indent=1,

@@ -62,6 +62,7 @@ def modal_ride(
     x_modes=((3.5, 0.04, 1.0),),
     impulses: tuple[float, ...] = (),
     impulse_times: tuple[float, ...] = (),
+    impulse_gain: float = 40.0,
     level: float = 0.02,
     noise: float = 0.0005 * 9.80665,
     seed: int = 0,
@@ -80,9 +81,9 @@ def modal_ride(
     ux = level * rng.standard_normal(t.size) * moving
     for h in impulses:
         k = int(np.argmin(np.abs(height - h) + 1e3 * (moving == 0)))
-        uy[k] += 40 * level
+        uy[k] += impulse_gain * level
     for tk in impulse_times:
-        uy[int(round(tk * fs))] += 40 * level
+        uy[int(round(tk * fs))] += impulse_gain * level
     y = modal_response(uy, fs, list(y_modes)) + noise * rng.standard_normal(t.size)
     x = modal_response(ux, fs, list(x_modes)) + noise * rng.standard_normal(t.size)
     z = rec.z + noise * rng.standard_normal(t.size)
@@ -179,9 +180,13 @@ def test_no_spectrum_without_constant_speed() -> None:
 
 
 def test_events_jolts_and_heights_of_impulses() -> None:
-    """Impulses at known heights: a jolt within 0.1 m of each; the largest event is the run's max pk-pk."""
+    """Impulses at known heights: a jolt within 0.1 m of each; the largest event is the run's max pk-pk.
+
+    The impulses are 400 times the force's standard deviation per sample: their weighted response
+    stands out from the random vibration (an impulse 40 times it, about 2 standard deviations of the
+    weighted signal, is a jolt but no event; see test_rail_events_are_rail_features_not_noise)."""
     heights = (30.0, 61.3, 100.7)
-    rec, true_h = modal_ride(impulses=heights, seed=10, cruise=60.0)
+    rec, true_h = modal_ride(impulses=heights, seed=10, cruise=60.0, impulse_gain=400.0)
     run = run_of(rec)
     d = diagnose_run(run, NO_MODES)
     ys = [j for j in d.jolts if j.axis == 'y']
@@ -204,11 +209,11 @@ def test_events_jolts_and_heights_of_impulses() -> None:
 
 
 def test_event_threshold_options() -> None:
-    rec, _ = modal_ride(impulses=(40.0,), cruise=30.0, seed=11)
+    rec, _ = modal_ride(impulses=(40.0,), cruise=30.0, seed=11, impulse_gain=400.0)
     run = run_of(rec)
     low = diagnose_run(run, DiagnosisOptions(event_threshold=0.2, modes=False))
     high = diagnose_run(run, DiagnosisOptions(event_threshold=0.9, modes=False))
-    assert len(low.events) > len(high.events) >= 3
+    assert len(low.events) > len(high.events) >= 1
     fraction, absolute = parse_threshold('5mg')
     level = diagnose_run(
         run, DiagnosisOptions(event_threshold=fraction, event_threshold_abs=absolute, modes=False)
@@ -439,7 +444,8 @@ def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
     rail_events = lift.rail_events
     assert rail_events
     at_joint = [e for e in rail_events if min(abs(e.height_m - h) for h in crossings) < 0.5]
-    assert len(at_joint) >= 0.5 * len(rail_events), [(e.kind, e.axis, round(e.height_m, 2)) for e in rail_events]
+    where = [(e.kind, e.axis, round(e.height_m, 2)) for e in rail_events]
+    assert len(at_joint) >= 0.5 * len(rail_events), where
     assert not [e for e in rail_events if e.axis == 'x']
     assert not [e for d in diags for e in d.events if e.axis == 'x']
     for d in diags:
@@ -448,6 +454,8 @@ def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
     for h in joints:
         assert min(abs(j.height_m - h) for j in lift.joints) < 0.5, (h, [j.height_m for j in lift.joints])
     # ranked by severity, each with its confidence
-    assert [e.peak for e in rail_events] == sorted((e.peak for e in rail_events), reverse=True)
+    for kind in ('event', 'jolt'):
+        peaks = [e.peak for e in rail_events if e.kind == kind]
+        assert peaks == sorted(peaks, reverse=True)
     for e in rail_events:
         assert e.snr > 0 and 2 <= e.n_runs <= e.n_runs_passing <= 3

@@ -44,7 +44,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from . import MG
+from . import MG, schema
 from .analysis import RunResult
 from .errors import ConfigError
 from .files import FileResult
@@ -72,6 +72,9 @@ class DiagnosisOptions:
     """Events: fraction of the axis's max pk-pk (0 < f <= 1)."""
     event_threshold_abs: float | None = None
     """Events: absolute threshold [m/s^2]; overrides ``event_threshold`` if set."""
+    event_false_alarm: float = 0.01
+    """Events: chance of one noise event on an axis over a whole run [1]: sets the signal-to-noise
+    ratio an event needs above its axis's noise floor (see :func:`event_min_snr`)."""
     spectrum_band: tuple[float, float] = (0.3, 80.0)
     """Band of the spectral peaks [Hz]; the upper end is capped by the Nyquist frequency."""
     spectrum_segment_s: float = 8.0
@@ -99,6 +102,9 @@ class DiagnosisOptions:
         """Validate."""
         if not 0.0 < self.event_threshold <= 1.0:
             msg = f'event threshold must be a fraction in (0, 1], got {self.event_threshold}'
+            raise ConfigError(msg)
+        if not 0.0 < self.event_false_alarm < 1.0:
+            msg = f'event false-alarm probability must be in (0, 1), got {self.event_false_alarm}'
             raise ConfigError(msg)
         if self.event_threshold_abs is not None and not self.event_threshold_abs > 0:
             msg = f'absolute event threshold must be > 0 m/s^2, got {self.event_threshold_abs}'
@@ -222,6 +228,8 @@ class Event:
     pkpk: float
     """Weighted peak-to-peak [m/s^2]."""
     cause: str = 'unknown'
+    snr: float = math.inf
+    """Peak-to-peak in robust standard deviations of the axis's weighted signal (its noise floor) [1]."""
 
 
 @dataclass
@@ -266,6 +274,11 @@ class RunDiagnostics:
     heights_reliable: bool
     start_height_m: float = 0.0
     """Hoistway height of the start floor, set by diagnose_lift [m]."""
+    noise_floors: dict[str, float] = field(default_factory=dict)
+    """Robust standard deviation (1.4826 MAD) of the weighted signal between boundaries 1 and 2, per
+    axis [m/s^2]."""
+    event_min_snr: dict[str, float] = field(default_factory=dict)
+    """Signal-to-noise ratio an event needs, per axis [1] (:func:`event_min_snr`)."""
     sample_rate: float = 0.0
     t: FloatArray | None = None
     height: FloatArray | None = None
@@ -329,14 +342,28 @@ def _spectrum(
     return out, (float(t_rel[i1]), float(t_rel[i2])), float(df)
 
 
+def event_min_snr(n_windows: int, false_alarm: float) -> float:
+    """Signal-to-noise ratio (pk-pk over the robust standard deviation sigma of the weighted signal)
+    an event needs so that Gaussian noise gives one among ``n_windows`` pk-pk values with probability
+    ``false_alarm``.
+
+    The half-cycle peaks of narrow-band Gaussian noise are Rayleigh distributed, a pk-pk is about
+    twice a peak: P(pk-pk > k sigma) = exp(-k^2 / 8), so k = sqrt(8 ln(n / p)); broadband noise has
+    smaller peaks, so this is conservative.
+    """
+    return math.sqrt(8.0 * math.log(max(n_windows, 1) / false_alarm))
+
+
 def _events(
     run: RunResult, height: FloatArray, options: DiagnosisOptions, warnings: list[str]
-) -> tuple[list[Event], dict[str, float]]:
+) -> tuple[list[Event], dict[str, float], dict[str, float], dict[str, float]]:
     tr = run.traces
     assert tr is not None
     i0, i1, i2, i3 = run.boundaries.indices
     events: list[Event] = []
     thresholds: dict[str, float] = {}
+    floors: dict[str, float] = {}
+    min_snr: dict[str, float] = {}
     for axis in _present(run):
         w = tr.weighted[axis][i1 : i2 + 1]
         peaks, where = half_cycle_peaks(w)
@@ -355,11 +382,20 @@ def _events(
         )
         thresholds[axis] = float(thr)
         pp = peaks[:-1] + peaks[1:]
-        for k in np.nonzero(pp >= thr)[0]:
+        # The axis's noise floor: robust to the few large events the run may hold.
+        sigma = 1.4826 * float(np.median(np.abs(w - np.median(w))))
+        k_min = event_min_snr(pp.size, options.event_false_alarm)
+        floors[axis] = sigma
+        min_snr[axis] = k_min
+        if not sigma > 0:
+            warnings.append(f'events {axis}: the weighted signal is constant: no noise floor, no events')
+            continue
+        snr = pp / sigma
+        for k in np.nonzero((pp >= thr) & (snr >= k_min))[0]:
             j = int(where[k + 1])
-            events.append(Event(axis, float(tr.t[j]), float(height[j]), float(pp[k])))
+            events.append(Event(axis, float(tr.t[j]), float(height[j]), float(pp[k]), snr=float(snr[k])))
     events.sort(key=lambda e: e.t_s)
-    return events, thresholds
+    return events, thresholds, floors, min_snr
 
 
 def _jolts(run: RunResult, height: FloatArray, options: DiagnosisOptions, warnings: list[str]) -> list[Jolt]:
@@ -426,7 +462,7 @@ def diagnose_run(run: RunResult, options: DiagnosisOptions | None = None) -> Run
     direction = int(run.motion.direction)
     speed = run.motion.v95 if math.isfinite(run.motion.v95) else run.motion.v_max
     spectrum, window, resolution = _spectrum(run, options, warnings)
-    events, thresholds = _events(run, height, options, warnings)
+    events, thresholds, floors, min_snr = _events(run, height, options, warnings)
     jolts = _jolts(run, height, options, warnings)
     modes: list[Mode] = []
     for axis in _present(run, HORIZONTAL) if options.modes else ():
@@ -447,6 +483,8 @@ def diagnose_run(run: RunResult, options: DiagnosisOptions | None = None) -> Run
         spectrum_resolution_hz=resolution,
         events=events,
         event_thresholds=thresholds,
+        noise_floors=floors,
+        event_min_snr=min_snr,
         jolts=jolts,
         modes=modes,
         warnings=warnings,
@@ -477,6 +515,15 @@ class RailEvent:
     """Largest pk-pk (events) or high-passed peak (jolts) among the matched items [m/s^2]."""
     runs: list[int]
     """Positions of the runs (in the list given to diagnose_lift) that saw it."""
+    snr: float = math.inf
+    """Confidence: the smallest signal-to-noise ratio among the matched items [1]."""
+    n_runs_passing: int = 0
+    """Runs whose travel passes its height; ``len(runs)`` of them agree."""
+
+    @property
+    def n_runs(self) -> int:
+        """Runs that saw it."""
+        return len(self.runs)
 
 
 @dataclass
@@ -507,11 +554,11 @@ class LiftDiagnostics:
 
 
 def _group(
-    items: list[tuple[float, int, int, float]], tol: float
-) -> list[list[tuple[float, int, int, float]]]:
-    """Group (height, run position, direction, peak) items whose consecutive heights are within tol."""
+    items: list[tuple[float, int, int, float, float]], tol: float
+) -> list[list[tuple[float, int, int, float, float]]]:
+    """Group (height, run position, direction, peak, snr) items whose consecutive heights are within tol."""
     items = sorted(items)
-    groups: list[list[tuple[float, int, int, float]]] = []
+    groups: list[list[tuple[float, int, int, float, float]]] = []
     for it in items:
         if groups and it[0] - groups[-1][-1][0] <= tol:
             groups[-1].append(it)
@@ -612,7 +659,7 @@ def diagnose_lift(runs: list[RunDiagnostics], options: DiagnosisOptions | None =
                         f'{chance:.0f} would match by chance at this density: weak evidence'
                     )
             matched = [
-                (h, pos, d, (it.pkpk if kind == 'event' else it.amplitude))
+                (h, pos, d, (it.pkpk if kind == 'event' else it.amplitude), it.snr)
                 for h, pos, d, it in items
                 if it.cause == 'rail'
             ]
@@ -623,6 +670,7 @@ def diagnose_lift(runs: list[RunDiagnostics], options: DiagnosisOptions | None =
                 if not n_up or not n_down:
                     continue
                 mean = float(hs.mean())
+                passing_all = sum(1 for lo, hi in spans.values() if lo - tol <= mean <= hi + tol)
                 rail.append(
                     RailEvent(
                         kind,
@@ -633,14 +681,17 @@ def diagnose_lift(runs: list[RunDiagnostics], options: DiagnosisOptions | None =
                         n_down,
                         float(max(x[3] for x in g)),
                         sorted({x[1] for x in g}),
+                        float(min(x[4] for x in g)),
+                        passing_all,
                     )
                 )
-    rail.sort(key=lambda e: (e.kind, e.height_m))
+    # Ranked by severity within each kind (pk-pk events first, then jolts).
+    rail.sort(key=lambda e: (e.kind, -e.peak))
     joints: list[Joint] = []
     if options.shoes is not None:
         l1, l2 = options.shoes
         span = l1 + l2
-        jolt_rail = [e for e in rail if e.kind == 'jolt']
+        jolt_rail = sorted((e for e in rail if e.kind == 'jolt'), key=lambda e: e.height_m)
         used: set[int] = set()
         for i, up_e in enumerate(jolt_rail):
             for k, low_e in enumerate(jolt_rail):
@@ -704,12 +755,16 @@ def diagnosis_text(runs: list[RunDiagnostics], lift: LiftDiagnostics) -> str:
             out.append(
                 f'  {m.axis} mode: {m.f_hz:.3f} +- {m.f_std_hz:.3f} Hz, zeta {m.zeta:.3f} +- {m.zeta_std:.3f}'
             )
-        thr = ', '.join(f'{a} {v / MG:.2f} mg' for a, v in d.event_thresholds.items())
+        thr = ', '.join(
+            f'{a} {v / MG:.2f} mg and snr {d.event_min_snr.get(a, math.nan):.1f} over a noise floor of '
+            f'{d.noise_floors.get(a, math.nan) / MG:.3f} mg'
+            for a, v in d.event_thresholds.items()
+        )
         out.append(f'  events ({len(d.events)}; thresholds {thr}):')
         for e in sorted(d.events, key=lambda e: -e.pkpk)[:10]:
             out.append(
-                f'    {e.axis} t {e.t_s:8.3f} s  height {e.height_m:8.2f} m  pk-pk {e.pkpk / MG:7.2f} mg  '
-                f'{e.cause}'
+                f'    {e.axis} t {e.t_s:8.3f} s  height {e.height_m:8.2f} m  pk-pk {e.pkpk / MG:7.2f} mg '
+                f'(snr {e.snr:.1f})  {e.cause}'
             )
         if len(d.events) > 10:
             out.append(f'    ... {len(d.events) - 10} more (largest shown; all in --json)')
@@ -725,7 +780,8 @@ def diagnosis_text(runs: list[RunDiagnostics], lift: LiftDiagnostics) -> str:
         for e in lift.rail_events:
             out.append(
                 f'  rail {e.kind:5s} {e.axis} at {e.height_m:8.2f} m (+- {e.spread_m:.2f} m, {e.n_up} up, '
-                f'{e.n_down} down, peak {e.peak / MG:.2f} mg)'
+                f'{e.n_down} down, {e.n_runs} of {e.n_runs_passing} runs, peak {e.peak / MG:.2f} mg, '
+                f'snr {e.snr:.1f})'
             )
         for j in lift.joints:
             out.append(
@@ -825,12 +881,15 @@ def run_diagnostics_to_dict(d: RunDiagnostics) -> dict[str, Any]:
         'heights_reliable': d.heights_reliable,
         'spectrum': spectrum,
         'event_thresholds_mg': {a: _num(v, MG, 3) for a, v in d.event_thresholds.items()},
+        'noise_floor_mg': {a: _num(v, MG, 4) for a, v in d.noise_floors.items()},
+        'event_min_snr': {a: _num(v, digits=2) for a, v in d.event_min_snr.items()},
         'events': [
             {
                 'axis': e.axis,
                 't_s': _num(e.t_s, digits=4),
                 'height_m': _num(e.height_m, digits=3),
                 'pkpk_mg': _num(e.pkpk, MG, 3),
+                'snr': _num(e.snr, digits=2),
                 'cause': e.cause,
             }
             for e in d.events
@@ -854,6 +913,7 @@ def run_diagnostics_to_dict(d: RunDiagnostics) -> dict[str, Any]:
 def lift_diagnostics_to_dict(lift: LiftDiagnostics) -> dict[str, Any]:
     """Return a JSON-ready dict of the diagnosis across runs."""
     return {
+        'schema': schema.DIAGNOSIS,
         'alignment': lift.alignment,
         'start_heights_m': [_num(h, digits=3) for h in lift.start_heights],
         'rail_events': [
@@ -865,7 +925,10 @@ def lift_diagnostics_to_dict(lift: LiftDiagnostics) -> dict[str, Any]:
                 'n_up': e.n_up,
                 'n_down': e.n_down,
                 'peak_mg': _num(e.peak, MG, 3),
+                'snr': _num(e.snr, digits=2),
                 'runs': e.runs,
+                'n_runs': e.n_runs,
+                'n_runs_passing': e.n_runs_passing,
             }
             for e in lift.rail_events
         ],
@@ -901,6 +964,7 @@ __all__ = [
     'diagnose_run',
     'diagnosis_options',
     'diagnosis_text',
+    'event_min_snr',
     'finish_diagnosis',
     'lift_diagnostics_to_dict',
     'parse_floats',
