@@ -12,6 +12,7 @@ import math
 import sys
 from typing import Any
 
+from . import schema
 from .analysis import AnalysisOptions
 from .boundaries import MODES, BoundaryOptions
 from .cliargs import OneLineParser, finite
@@ -168,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
             for s in f['streams']:
                 for r in s['runs']:
                     r.setdefault('format', f.get('format'))
-        doc: dict[str, Any] = {'files': files, 'runs': runs}
+        doc: dict[str, Any] = {'schema': schema.RIDE, 'files': files, 'runs': runs}
         if lift is not None:
             doc['diagnostics'] = lift
         print(json.dumps(doc, indent=1))

@@ -84,7 +84,12 @@ def run_to_dict(run: RunResult) -> dict[str, Any]:
         'samples_dropped': run.samples_dropped,
         'weighting_method': run.weighting_method,
         'motion_filter': run.motion_filter,
-        'boundaries': {'mode': b.mode, 'times_from_first_sample_s': [float(t) for t in b.times]},
+        'boundaries': {
+            'mode': b.mode,
+            'times_from_first_sample_s': [float(t) for t in b.times],
+            # Deprecated alias of times_from_first_sample_s (hsehv.ride/1); removed in the next release.
+            'times_s': [float(t) for t in b.times],
+        },
         'vibration': vib,
         'boundary_sensitivity': sens,
         'motion': {

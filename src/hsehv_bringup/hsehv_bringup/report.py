@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from hsehv_analysis.report import jsonable
+from hsehv_analysis.schema import RIDE_QUALITY, tagged
 from hsehv_sim import paper
 from hsehv_sim.car import KLK2
 from hsehv_sim.peaks import max_min
@@ -125,7 +126,7 @@ def write_outputs(
     for trip in (before, after):
         for kind in ('live', 'bag_result'):
             (rq_dir / f'{trip["name"]}_{"live" if kind == "live" else "bag"}.json').write_text(
-                json.dumps(message_to_dict(trip[kind]), indent=2)
+                json.dumps(tagged(RIDE_QUALITY, message_to_dict(trip[kind])), indent=2)
             )
     objective = settings['optimise']['objective']
     tr = settings['trip']

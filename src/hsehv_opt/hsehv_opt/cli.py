@@ -14,8 +14,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hsehv_analysis import schema
 from hsehv_analysis.cliargs import EXIT_BAD_INPUT, OneLineParser, add_connect_timeout
 from hsehv_analysis.report import jsonable
+from hsehv_analysis.schema import tagged
 from hsehv_opt.errors import CancelledError, OptimiserError
 
 MAX_POPULATION = 100_000
@@ -196,7 +198,7 @@ def cmd_optimise(args) -> int:
 
         out['plots'] = [str(p) for p in plot_all(res, args.plot)]
     if args.json:
-        print(json.dumps(jsonable(out), indent=1))
+        print(json.dumps(jsonable(tagged(schema.OPTIMISE, out)), indent=1))
         return 0
     c = out['chosen']
     s = out['surrogate']
@@ -251,7 +253,7 @@ def cmd_optimise_ride(args) -> int:
     for w in res.warnings:
         print(f'hsehv_opt: warning: {w}', file=sys.stderr)
     if args.json:
-        print(json.dumps(jsonable(out), indent=1))
+        print(json.dumps(jsonable(tagged(schema.OPTIMISE_RIDE, out)), indent=1))
         return 0
     print_identification(res.identification)
     fr = out['from_ride']
@@ -289,7 +291,7 @@ def cmd_table2(args) -> int:
         generations=args.generations, seed=args.seed, weight=args.weight if args.weight else 0.6
     )
     if args.json:
-        print(json.dumps(jsonable(rep), indent=1))
+        print(json.dumps(jsonable(tagged(schema.TABLE2, rep)), indent=1))
         return 0
     print('Table 2 fit (x1 = k in kN/m)      fit            eq 31 printed   rel. diff')
     for r in rep['coefficients']:
@@ -322,7 +324,7 @@ def cmd_evaluate(args) -> int:
 
     cfg = _config(args)
     out = evaluate_design(cfg, [args.k, args.c, args.L], args.load)
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.EVALUATE, out)), indent=1))
     return 0
 
 
@@ -346,7 +348,7 @@ def cmd_compare(args) -> int:
         problem, ref_F, ref_pt, args.algorithms.split(','), range(1, args.seeds + 1), base
     )
     out = {'reference_point': ref_pt, 'rows': [asdict(r) for r in rows]}
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.COMPARE, out)), indent=1))
     return 0
 
 
@@ -366,7 +368,7 @@ def cmd_direct(args) -> int:
                              'd1': d.chosen_F[0], 'd2': d.chosen_F[1]},
            'surrogate_chosen': res.to_dict(front_limit=0)['chosen'],
            'comparison': surrogate_vs_direct(res, d)}
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.DIRECT, out)), indent=1))
     return 0
 
 
@@ -409,7 +411,7 @@ def cmd_identify(args) -> int:
     ident = identify(args.file, m=args.m, J=args.J, l1=args.l1, l2=args.l2, topic=args.topic,
                      options=_identify_options(args))
     if args.json:
-        print(json.dumps(jsonable(ident.as_dict()), indent=1))
+        print(json.dumps(jsonable(tagged(schema.IDENTIFY, ident.as_dict())), indent=1))
     else:
         print_identification(ident)
     for w in ident.warnings:

@@ -19,6 +19,9 @@ from .peaks import adjacent_peak_to_peak, max_min
 from .sine import sine_response
 from .steady import steady_peak_to_peak
 
+SCHEMA_EVALUATE = 'hsehv.sim_evaluate/1'
+"""Schema of ``evaluate --json`` (docs/schema/; hsehv_analysis.schema lists them all: not imported here)."""
+
 BYTES_PER_SAMPLE = 400
 """Memory one sample of ``evaluate`` takes at the peak (time, state, load, derivative, excitation,
 complex temporaries; tracemalloc peak on 1e5 and 1e6 samples: 280 B, with a margin) [B]."""
@@ -229,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == 'evaluate':
             res = evaluate(args)
             if args.json:
-                print(json.dumps(res, indent=2))
+                print(json.dumps({'schema': SCHEMA_EVALUATE, **res}, indent=2))
             else:
                 _print_evaluate(res)
         else:
