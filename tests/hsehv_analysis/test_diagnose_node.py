@@ -20,7 +20,8 @@ IMPULSE_TIMES = (9.0, 12.5)
 
 
 def _ride() -> Recording:
-    """A 256 Hz trip with two sharp horizontal knocks (jolts) during the constant speed."""
+    """A 256 Hz trip with two sharp horizontal knocks (jolts) and a sway (events: a Hann-windowed
+    1.5 Hz burst of 0.6 m/s^2 for 1 s, above the weighted noise floor) during the constant speed."""
     tr = trip(fs=FS, cruise=6.0, t_start=100.0, seed=3)
     rec = tr.recording
     y = rec.y.copy()
@@ -28,6 +29,9 @@ def _ride() -> Recording:
         k = int(round(t * FS))
         y[k] += 0.08
         y[k + 1] -= 0.04
+    rel = rec.times - rec.times[0]
+    sway = (rel >= 10.0) & (rel < 11.0)
+    y[sway] += 0.6 * np.sin(2 * np.pi * 1.5 * (rel[sway] - 10.0)) * np.sin(np.pi * (rel[sway] - 10.0)) ** 2
     return Recording(rec.times, rec.x, y, rec.z, source='knocks', sample_rate=FS, origin=rec.origin)
 
 
@@ -84,7 +88,7 @@ def test_analyser_publishes_the_library_diagnosis(start_node, rclpy_node) -> Non
     np.testing.assert_allclose(np.array(ys)[:, 1], np.array(want)[:, 1], atol=1e-3)
     for (t, _), t_true in zip(ys, IMPULSE_TIMES):
         assert abs(t - t_true) < 2.0 / FS
-    assert len(msg.event_time) == len(offline.events)
+    assert offline.events and len(msg.event_time) == len(offline.events)
     np.testing.assert_allclose(msg.event_time, [e.t_s for e in offline.events], atol=1e-9)
     np.testing.assert_allclose(msg.event_peak_to_peak, [e.pkpk for e in offline.events], rtol=1e-5)
     assert len(msg.peak_frequency) == 15 and set(msg.peak_axis) == {'x', 'y', 'z'}
