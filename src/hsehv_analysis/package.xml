@@ -27,6 +27,7 @@
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-jsonschema</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -12,6 +12,7 @@ import math
 import sys
 from typing import Any
 
+from hsehv_core import schema
 from hsehv_core.cliargs import OneLineParser, finite
 
 from .analysis import AnalysisOptions
@@ -169,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
             for s in f['streams']:
                 for r in s['runs']:
                     r.setdefault('format', f.get('format'))
-        doc: dict[str, Any] = {'files': files, 'runs': runs}
+        doc: dict[str, Any] = {'schema': schema.RIDE, 'files': files, 'runs': runs}
         if lift is not None:
             doc['diagnostics'] = lift
         print(json.dumps(doc, indent=1))

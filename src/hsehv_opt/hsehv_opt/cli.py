@@ -14,9 +14,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hsehv_core import schema
 from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, add_connect_timeout
 from hsehv_core.jsonable import jsonable
 from hsehv_core.paths import PathRefused, prepare_output_dir, special_kind
+from hsehv_core.schema import tagged
 from hsehv_opt.errors import CancelledError, OptimiserError
 
 MAX_POPULATION = 100_000
@@ -179,7 +181,7 @@ def cmd_optimise(args) -> int:
 
         out['plots'] = [str(p) for p in plot_all(res, args.plot)]
     if args.json:
-        print(json.dumps(jsonable(out), indent=1))
+        print(json.dumps(jsonable(tagged(schema.OPTIMISE, out)), indent=1))
         return 0
     c = out['chosen']
     s = out['surrogate']
@@ -234,7 +236,7 @@ def cmd_optimise_ride(args) -> int:
     for w in res.warnings:
         print(f'hsehv_opt: warning: {w}', file=sys.stderr)
     if args.json:
-        print(json.dumps(jsonable(out), indent=1))
+        print(json.dumps(jsonable(tagged(schema.OPTIMISE_RIDE, out)), indent=1))
         return 0
     print_identification(res.identification)
     fr = out['from_ride']
@@ -272,7 +274,7 @@ def cmd_table2(args) -> int:
         generations=args.generations, seed=args.seed, weight=args.weight if args.weight else 0.6
     )
     if args.json:
-        print(json.dumps(jsonable(rep), indent=1))
+        print(json.dumps(jsonable(tagged(schema.TABLE2, rep)), indent=1))
         return 0
     print('Table 2 fit (x1 = k in kN/m)      fit            eq 31 printed   rel. diff')
     for r in rep['coefficients']:
@@ -305,7 +307,7 @@ def cmd_evaluate(args) -> int:
 
     cfg = _config(args)
     out = evaluate_design(cfg, [args.k, args.c, args.L], args.load)
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.EVALUATE, out)), indent=1))
     return 0
 
 
@@ -329,7 +331,7 @@ def cmd_compare(args) -> int:
         problem, ref_F, ref_pt, args.algorithms.split(','), range(1, args.seeds + 1), base
     )
     out = {'reference_point': ref_pt, 'rows': [asdict(r) for r in rows]}
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.COMPARE, out)), indent=1))
     return 0
 
 
@@ -349,7 +351,7 @@ def cmd_direct(args) -> int:
                              'd1': d.chosen_F[0], 'd2': d.chosen_F[1]},
            'surrogate_chosen': res.to_dict(front_limit=0)['chosen'],
            'comparison': surrogate_vs_direct(res, d)}
-    print(json.dumps(jsonable(out), indent=1))
+    print(json.dumps(jsonable(tagged(schema.DIRECT, out)), indent=1))
     return 0
 
 
@@ -392,7 +394,7 @@ def cmd_identify(args) -> int:
     ident = identify(args.file, m=args.m, J=args.J, l1=args.l1, l2=args.l2, topic=args.topic,
                      options=_identify_options(args))
     if args.json:
-        print(json.dumps(jsonable(ident.as_dict()), indent=1))
+        print(json.dumps(jsonable(tagged(schema.IDENTIFY, ident.as_dict())), indent=1))
     else:
         print_identification(ident)
     for w in ident.warnings:

@@ -11,6 +11,7 @@ import numpy as np
 
 from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite
 from hsehv_core.paths import probe_write
+from hsehv_core.schema import SIM_EVALUATE, tagged
 
 from .car import KLK2, KLK2_RATED_SPEED, CarParameters
 from .errors import SimulatorError
@@ -230,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == 'evaluate':
             res = evaluate(args)
             if args.json:
-                print(json.dumps(res, indent=2))
+                print(json.dumps(tagged(SIM_EVALUATE, res), indent=2))
             else:
                 _print_evaluate(res)
         else:
