@@ -130,6 +130,12 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         _code_matches(r'rclpy\.init\(args='),
         {'hsehv_ros/hsehv_ros/entry.py'},
     ),
+    (
+        'the schema names of the JSON documents',
+        "'hsehv.<document>/<version>' literal",
+        _code_matches(r"'hsehv\.\w+/\d+'"),
+        {CORE + 'schema.py'},
+    ),
     ('stamps', 'def from_ns', _defined('from_ns'), {'hsehv_ros/hsehv_ros/stamps.py'}),
     (
         'QoS',

@@ -16,7 +16,7 @@ DIAGNOSIS = 'hsehv.diagnosis/1'
 """The diagnosis across runs (``diagnostics`` of a ride document)."""
 OPTIMISE = 'hsehv.optimise/1'
 OPTIMISE_RIDE = 'hsehv.optimise_ride/1'
-TABLE2 = 'hsehv.table2/1'
+PAPER_TABLE2 = 'hsehv.table2/1'
 EVALUATE = 'hsehv.evaluate/1'
 """``python -m hsehv_opt evaluate``: one design through the simulator."""
 COMPARE = 'hsehv.compare/1'
@@ -44,6 +44,6 @@ __all__ = [
     'RIDE',
     'RIDE_QUALITY',
     'SIM_EVALUATE',
-    'TABLE2',
+    'PAPER_TABLE2',
     'tagged',
 ]

@@ -274,7 +274,7 @@ def cmd_table2(args) -> int:
         generations=args.generations, seed=args.seed, weight=args.weight if args.weight else 0.6
     )
     if args.json:
-        print(json.dumps(jsonable(tagged(schema.TABLE2, rep)), indent=1))
+        print(json.dumps(jsonable(tagged(schema.PAPER_TABLE2, rep)), indent=1))
         return 0
     print('Table 2 fit (x1 = k in kN/m)      fit            eq 31 printed   rel. diff')
     for r in rep['coefficients']:
