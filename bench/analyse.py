@@ -40,8 +40,8 @@ sys.path[:0] = [str(SRC), str(SRC.parent / 'hsehv_core')]
 def generate(path: Path, hours: float, trips: int, fs: float) -> tuple[int, float]:
     import numpy as np
 
-    from hsehv_analysis.bagwriter import AccelBagWriter
-    from hsehv_analysis.synthetic import trip
+    from hsehv_analysis.recordings.bagwriter import AccelBagWriter
+    from hsehv_analysis.recordings.synthetic import trip
 
     total = hours * 3600.0
     period = total / trips
@@ -85,9 +85,9 @@ def child(mode: str, bag: str) -> None:
     import scipy.signal  # noqa: F401
     from rosbags.rosbag2 import Reader
 
-    from hsehv_analysis.analysis import iter_runs
-    from hsehv_analysis.bagreader import BagSource
-    from hsehv_analysis.typestore import typestore
+    from hsehv_analysis.iso.analysis import iter_runs
+    from hsehv_analysis.recordings.bagreader import BagSource
+    from hsehv_analysis.recordings.typestore import typestore
 
     base = _peak_rss_mb()
     t = time.perf_counter()
@@ -164,7 +164,7 @@ def live_probe(rig: LiveRig, seconds: float, rate: float, *, burn: bool = False,
 
     import numpy as np
 
-    from hsehv_analysis.synthetic import trip
+    from hsehv_analysis.recordings.synthetic import trip
 
     repo = Path(__file__).resolve().parents[1]
     env = dict(

@@ -25,7 +25,7 @@ CHILD = """
 import runpy, sys, time
 t0 = time.perf_counter()
 if sys.argv[1] == "--imports-only":
-    import numpy, scipy.signal, hsehv_analysis.files  # noqa: F401
+    import numpy, scipy.signal, hsehv_analysis.recordings.files  # noqa: F401
     rc = 0
 else:
     sys.argv = ["hsehv_analysis", sys.argv[1], "--json"]
@@ -43,7 +43,7 @@ def write_csv(path: Path, rows: int) -> int:
     sys.path[:0] = [str(SRC), str(SRC.parent / 'hsehv_core')]
     import numpy as np
 
-    from hsehv_analysis.synthetic import trip
+    from hsehv_analysis.recordings.synthetic import trip
 
     one = trip(fs=1000.0, v=2.0, cruise=15.0, pre=3.0, post=3.0, seed=5).recording
     n = len(one)

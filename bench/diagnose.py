@@ -27,8 +27,8 @@ for pkg in ('hsehv_core', 'hsehv_sim', 'hsehv_analysis'):
 
 import numpy as np  # noqa: E402
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse  # noqa: E402
-from hsehv_analysis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run  # noqa: E402
+from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run  # noqa: E402
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse  # noqa: E402
 from hsehv_sim.car import KLK2  # noqa: E402
 from hsehv_sim.frequencies import coupled_frequencies, damped_modes  # noqa: E402
 from hsehv_sim.motion import JerkLimitedTrip  # noqa: E402

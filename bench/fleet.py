@@ -1,7 +1,8 @@
 """Benchmark of the fleet analysis and of the design sweep on Dask; prints ONE JSON object.
 
 Fleet: 1,000 recordings (--quick: 100), half EVIMP1 and half MCAP bags, 30 s each at 256 or 512 Hz,
-generated with the project's writers (hsehv_analysis.synthetic, eva.write_evimp1, bagwriter.write_bag)
+generated with the project's writers (hsehv_analysis.recordings.synthetic, eva.write_evimp1,
+bagwriter.write_bag)
 into a temporary folder laid out as LIFT/DATE/file. They are analysed by one process (no Dask) and by
 a LocalCluster of 2 worker processes (one thread each, 127.0.0.1), both through run_fleet into a
 Parquet table; as a control, by a plain pool of 2 processes without Dask
@@ -45,9 +46,9 @@ os.environ['PYTHONPATH'] = os.pathsep.join(
 
 
 def _write(job: tuple[str, int]) -> int:
-    from hsehv_analysis.bagwriter import write_bag
-    from hsehv_analysis.eva import write_evimp1
-    from hsehv_analysis.synthetic import trip
+    from hsehv_analysis.recordings.bagwriter import write_bag
+    from hsehv_analysis.recordings.eva import write_evimp1
+    from hsehv_analysis.recordings.synthetic import trip
 
     path, i = job
     fs = 256.0 if i % 4 < 2 else 512.0

@@ -28,7 +28,7 @@ for sub in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'):
 
 import numpy as np  # noqa: E402
 
-from hsehv_analysis.simride import ride_recording  # noqa: E402
+from hsehv_analysis.recordings.simride import ride_recording  # noqa: E402
 from hsehv_opt.config import OptimiserConfig  # noqa: E402
 from hsehv_opt.identify import identify  # noqa: E402
 from hsehv_opt.ride_opt import optimise_from_ride  # noqa: E402

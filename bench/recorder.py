@@ -91,7 +91,7 @@ def _qos():
 
 
 def _bag_count(bag: Path) -> int:
-    from hsehv_analysis.bagreader import BagSource
+    from hsehv_analysis.recordings.bagreader import BagSource
 
     return sum(len(r) for r in BagSource(bag, topic='/car/imu').chunks())
 

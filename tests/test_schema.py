@@ -112,8 +112,8 @@ def test_schema_fails_on_renamed_missing_or_unknown_keys(eva_doc: dict) -> None:
 
 
 def test_ride_json_of_a_bag(tmp_path: Path) -> None:
-    from hsehv_analysis.bagwriter import write_bag  # noqa: PLC0415
-    from hsehv_analysis.synthetic import trip  # noqa: PLC0415
+    from hsehv_analysis.recordings.bagwriter import write_bag  # noqa: PLC0415
+    from hsehv_analysis.recordings.synthetic import trip  # noqa: PLC0415
 
     write_bag(tmp_path / 'bag', trip(fs=256.0, cruise=8.0, seed=3).recording, sound_topic='/car/sound')
     doc = valid(cli_json('hsehv_analysis', str(tmp_path / 'bag'), '--json'))

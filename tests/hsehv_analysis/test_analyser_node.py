@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.bagwriter import AccelBagWriter, write_bag
-from hsehv_analysis.kinematics import SegmenterOptions
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.kinematics import SegmenterOptions
+from hsehv_analysis.recordings.bagwriter import AccelBagWriter, write_bag
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
 
 pytestmark = pytest.mark.ros
 

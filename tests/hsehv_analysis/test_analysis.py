@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
 from hsehv_analysis.errors import NoRunError, RecordingError
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
 
 
 def test_warnings_low_rate_irregular_nonfinite_clipping() -> None:

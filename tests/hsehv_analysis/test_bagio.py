@@ -9,16 +9,16 @@ import pytest
 from rosbags.rosbag2 import Writer
 from rosbags.typesys import Stores, get_typestore
 
-from hsehv_analysis.analysis import RunResult, analyse, iter_runs
-from hsehv_analysis.bagreader import BagSource
-from hsehv_analysis.bagwriter import BagWriter, OutputPathError, write_bag
-from hsehv_analysis.csvfile import read_csv, write_csv
 from hsehv_analysis.errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
-from hsehv_analysis.eva import read_evimp1, write_evimp1
-from hsehv_analysis.recording import parse_axes
+from hsehv_analysis.iso.analysis import RunResult, analyse, iter_runs
+from hsehv_analysis.recordings.bagreader import BagSource
+from hsehv_analysis.recordings.bagwriter import BagWriter, OutputPathError, write_bag
+from hsehv_analysis.recordings.csvfile import read_csv, write_csv
+from hsehv_analysis.recordings.eva import read_evimp1, write_evimp1
+from hsehv_analysis.recordings.recording import parse_axes
+from hsehv_analysis.recordings.synthetic import trip
+from hsehv_analysis.recordings.typestore import ACCEL, CARSTATE, IMU, make_message, typestore
 from hsehv_analysis.repair import REPAIR_COMMAND, repair
-from hsehv_analysis.synthetic import trip
-from hsehv_analysis.typestore import ACCEL, CARSTATE, IMU, make_message, typestore
 
 REPO = Path(__file__).resolve().parents[2]
 LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
@@ -72,7 +72,7 @@ def test_message_types(tmp_path: Path, msgtype: str) -> None:
 def test_axis_mapping_and_gravity(tmp_path: Path) -> None:
     tr = trip(fs=256.0)
     rec = tr.recording
-    from hsehv_analysis.recording import Recording
+    from hsehv_analysis.recordings.recording import Recording
 
     # Sensor mounted with its x along ISO Y, its y along -ISO X, z up with gravity.
     mounted = Recording(rec.times, -rec.y, rec.x, rec.z + 9.80665, source='m', sample_rate=256.0)
@@ -97,7 +97,7 @@ def test_several_runs_streamed_in_small_chunks(tmp_path: Path) -> None:
         r = tr.recording
         parts.append((r.times - r.times[0] + t0, r.x, r.y, r.z))
         t0 = parts[-1][0][-1] + 1 / 256.0
-    from hsehv_analysis.recording import Recording
+    from hsehv_analysis.recordings.recording import Recording
 
     rec = Recording(
         *[np.concatenate([p[k] for p in parts]) for k in range(4)], source='three', sample_rate=256.0
@@ -368,8 +368,8 @@ def test_crashed_sqlite3_with_write_ahead_log_read_then_repaired(tmp_path: Path)
 
     code = (
         'import os, signal, sys\n'
-        'from hsehv_analysis.bagwriter import BagWriter\n'
-        'from hsehv_analysis.typestore import IMU, make_message, typestore\n'
+        'from hsehv_analysis.recordings.bagwriter import BagWriter\n'
+        'from hsehv_analysis.recordings.typestore import IMU, make_message, typestore\n'
         'ts = typestore()\n'
         'w = BagWriter(sys.argv[1], storage="sqlite3")\n'
         'c = w.add_connection("/car/imu", IMU, store=ts)\n'
@@ -459,8 +459,8 @@ def test_bag_writer_on_a_full_disk_closes_with_what_fitted(tmp_path: Path, stora
         pytest.skip('no unshare here')
     code = (
         'import sys\n'
-        'from hsehv_analysis.bagwriter import BagWriter, DiskFullError\n'
-        'from hsehv_analysis.typestore import IMU, make_message, typestore\n'
+        'from hsehv_analysis.recordings.bagwriter import BagWriter, DiskFullError\n'
+        'from hsehv_analysis.recordings.typestore import IMU, make_message, typestore\n'
         'ts = typestore()\n'
         'w = BagWriter(sys.argv[1], storage=sys.argv[2])\n'
         'c = w.add_connection("/car/imu", IMU, store=ts)\n'

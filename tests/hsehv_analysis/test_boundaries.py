@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.boundaries import BoundaryOptions
 from hsehv_analysis.errors import ConfigError
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.boundaries import BoundaryOptions
+from hsehv_analysis.recordings.synthetic import trip
 
 
 @pytest.mark.parametrize('v', [2.5, -4.0])

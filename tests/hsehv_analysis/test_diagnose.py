@@ -19,8 +19,7 @@ from scipy import signal
 
 from helpers import run_module
 from hsehv_analysis import MG
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.diagnose import (
+from hsehv_analysis.diagnosis.diagnose import (
     DiagnosisOptions,
     diagnose_lift,
     diagnose_run,
@@ -29,10 +28,11 @@ from hsehv_analysis.diagnose import (
     run_diagnostics_to_dict,
 )
 from hsehv_analysis.errors import ConfigError
-from hsehv_analysis.eva import write_evimp1
-from hsehv_analysis.kinematics import integrate
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.kinematics import integrate
+from hsehv_analysis.recordings.eva import write_evimp1
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
 NO_MODES = DiagnosisOptions(modes=False)

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.diagnose import DiagnosisOptions, diagnose_run
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_run
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
 
 pytestmark = [pytest.mark.ros]
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from hsehv_analysis import MG
-from hsehv_analysis.analysis import analyse
 from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
-from hsehv_analysis.eva import read_evimp1, write_evimp1
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.recordings.eva import read_evimp1, write_evimp1
+from hsehv_analysis.recordings.synthetic import trip
 
 
 def test_golden_recording_matches_the_eva_report(golden_path: Path) -> None:

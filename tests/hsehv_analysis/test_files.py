@@ -1,4 +1,4 @@
-"""One file at a time (hsehv_analysis.files.analyse_path) and the batch command line."""
+"""One file at a time (hsehv_analysis.recordings.files.analyse_path) and the batch command line."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ import pytest
 from rosbags.rosbag2 import Writer
 
 from helpers import run_module
-from hsehv_analysis.bagwriter import write_bag
-from hsehv_analysis.eva import write_evimp1
-from hsehv_analysis.synthetic import trip
-from hsehv_analysis.typestore import IMU, make_message, typestore
+from hsehv_analysis.recordings.bagwriter import write_bag
+from hsehv_analysis.recordings.eva import write_evimp1
+from hsehv_analysis.recordings.synthetic import trip
+from hsehv_analysis.recordings.typestore import IMU, make_message, typestore
 
 pytestmark = pytest.mark.slow  # the command line as a process (seconds each); make check skips them
 REPO = Path(__file__).resolve().parents[2]
@@ -60,8 +60,8 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 def test_analyse_path_reports_every_acceleration_topic(data: dict[str, Path]) -> None:
-    from hsehv_analysis.files import FileOptions, analyse_path
-    from hsehv_analysis.sources import SourceOptions
+    from hsehv_analysis.recordings.files import FileOptions, analyse_path
+    from hsehv_analysis.recordings.sources import SourceOptions
 
     res = analyse_path(data['two'], options=FileOptions())
     got = {s.topic: s for s in res.streams}
@@ -130,7 +130,7 @@ def test_crop_start_end(tmp_path: Path) -> None:
     z = rec.z.copy()
     t = rec.times
     z[(t > 1.0) & (t < 2.5)] += 3.0 * np.sin(2 * np.pi * 2.0 * t[(t > 1.0) & (t < 2.5)])
-    from hsehv_analysis.recording import Recording
+    from hsehv_analysis.recordings.recording import Recording
 
     write_evimp1(tmp_path / 'h.txt', Recording(t, rec.x, rec.y, z, sample_rate=256.0))
     out = json.loads(

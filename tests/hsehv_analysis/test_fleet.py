@@ -29,9 +29,6 @@ import pytest
 from helpers import run_module
 from hsehv_analysis import fleet
 from hsehv_analysis.__main__ import main as cli_main
-from hsehv_analysis.bagwriter import AccelBagWriter, write_bag
-from hsehv_analysis.csvfile import write_csv
-from hsehv_analysis.eva import write_evimp1
 from hsehv_analysis.fleet import (
     FleetOptions,
     analyse_file,
@@ -41,8 +38,11 @@ from hsehv_analysis.fleet import (
     run_fleet,
     write_table,
 )
-from hsehv_analysis.fleet_report import lift_summary, write_report
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.fleet.report import lift_summary, write_report
+from hsehv_analysis.recordings.bagwriter import AccelBagWriter, write_bag
+from hsehv_analysis.recordings.csvfile import write_csv
+from hsehv_analysis.recordings.eva import write_evimp1
+from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
 T_ABS = 1.72e9  # 2024-07-03, an absolute clock
@@ -338,7 +338,7 @@ def test_cli_bad_input_one_line_exit_2(fleet_dir, tmp_path):
         ([str(root), '--out', str(tmp_path / 't.csv'), '--connect-timeout', 'inf'], 'must be finite'),
         ([str(root)], 'required'),
     ]
-    if importlib.util.find_spec('hsehv_analysis.diagnose') is None:
+    if importlib.util.find_spec('hsehv_analysis.diagnosis.diagnose') is None:
         cases.append(([str(root), '--out', str(tmp_path / 't.csv'), '--diagnose'], 'diagnose'))
     for args, needle in cases:
         buf = io.StringIO()
@@ -519,7 +519,7 @@ def test_no_numbers_lost_between_worker_and_table(fleet_dir):
 
 def test_stream_without_run_is_a_row_of_its_own(fleet_dir, monkeypatch):
     """A bag topic without a run (another topic has runs) gets a no_run row with its reason."""
-    from hsehv_analysis.files import FileResult, StreamResult
+    from hsehv_analysis.recordings.files import FileResult, StreamResult
 
     _, p = fleet_dir
     real = fleet.analyse_one(str(p['evimp_up']), FleetOptions())
@@ -549,13 +549,13 @@ def test_diagnose_passes_through_when_the_module_is_there(fleet_dir, monkeypatch
         seen.append(run.index)
         return {'index': run.index, 'peak_hz': np.float64(1.5), 'modes': [np.arange(2)]}
 
-    fake = types.ModuleType('hsehv_analysis.diagnose')
+    fake = types.ModuleType('hsehv_analysis.diagnosis.diagnose')
     fake.diagnose_run = diagnose_run  # type: ignore[attr-defined]
     fake.run_diagnostics_to_dict = lambda d: d  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, 'hsehv_analysis.diagnose', fake)
-    import hsehv_analysis
+    monkeypatch.setitem(sys.modules, 'hsehv_analysis.diagnosis.diagnose', fake)
+    import hsehv_analysis.diagnosis
 
-    monkeypatch.setattr(hsehv_analysis, 'diagnose', fake, raising=False)
+    monkeypatch.setattr(hsehv_analysis.diagnosis, 'diagnose', fake, raising=False)
     res = analyse_file(str(p['evimp_up']), FleetOptions(diagnose=True))
     assert res['error'] is None and seen == [0]
     assert json.loads(res['rows'][0]['diagnostics']) == {'index': 0, 'peak_hz': 1.5, 'modes': [[0, 1]]}
@@ -567,10 +567,10 @@ def test_diagnose_passes_through_when_the_module_is_there(fleet_dir, monkeypatch
 
 
 def test_diagnose_with_the_real_module(fleet_dir, tmp_path):
-    if importlib.util.find_spec('hsehv_analysis.diagnose') is None:
-        pytest.skip('hsehv_analysis.diagnose is not in this tree')
-    from hsehv_analysis import diagnose
-    from hsehv_analysis.analysis import AnalysisOptions
+    if importlib.util.find_spec('hsehv_analysis.diagnosis.diagnose') is None:
+        pytest.skip('hsehv_analysis.diagnosis.diagnose is not in this tree')
+    from hsehv_analysis.diagnosis import diagnose
+    from hsehv_analysis.iso.analysis import AnalysisOptions
 
     _, p = fleet_dir
     args = [str(p['evimp_up']), str(p['sqlite']), '--out', str(tmp_path / 'd.csv'), '--workers', '0',

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 
 from hsehv_analysis import MG
-from hsehv_analysis.analysis import AnalysisOptions, analyse
 from hsehv_analysis.errors import ConfigError
-from hsehv_analysis.limits import evaluate, get_preset, load_presets
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.limits import evaluate, get_preset, load_presets
+from hsehv_analysis.recordings.synthetic import trip
 
 
 def test_presets() -> None:

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.livestream import LiveAnalysis
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
-from hsehv_analysis.typestore import IMU, make_message, typestore
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.livestream import LiveAnalysis
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
+from hsehv_analysis.recordings.typestore import IMU, make_message, typestore
 
 FS = 512.0
 G = 9.80665
@@ -110,7 +110,7 @@ def node_defaults() -> AnalysisOptions:
     """The analyser node's run detection as config/analyser.yaml sets it (the node's mapping)."""
     import yaml
 
-    from hsehv_analysis.kinematics import SegmenterOptions
+    from hsehv_analysis.iso.kinematics import SegmenterOptions
 
     path = Path(__file__).resolve().parents[2] / 'src' / 'hsehv_analysis' / 'config' / 'analyser.yaml'
     p = yaml.safe_load(path.read_text())['analyser']['ros__parameters']

@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 
 from helpers import run_module
-from hsehv_analysis.bagwriter import write_bag
-from hsehv_analysis.eva import write_evimp1
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.recordings.bagwriter import write_bag
+from hsehv_analysis.recordings.eva import write_evimp1
+from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow  # every test runs the CLI as a process (seconds each); make check skips them

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import analyse
-from hsehv_analysis.motion import lsq_slope
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.iso.motion import lsq_slope
+from hsehv_analysis.recordings.synthetic import trip
 
 
 def test_lsq_slope_of_a_line() -> None:

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import analyse
-from hsehv_analysis.bagwriter import write_bag
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.recordings.bagwriter import write_bag
+from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
 LIB = REPO / 'install' / 'hsehv_analysis' / 'lib' / 'hsehv_analysis'

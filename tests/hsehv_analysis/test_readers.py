@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from helpers import run_module
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.recordings.synthetic import trip
 
 pytestmark = pytest.mark.slow  # the command line as a process (seconds each); make check skips them
 REPO = Path(__file__).resolve().parents[2]

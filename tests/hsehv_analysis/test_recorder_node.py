@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsehv_analysis.bagreader import BagSource
+from hsehv_analysis.recordings.bagreader import BagSource
 from hsehv_analysis.repair import REPAIR_COMMAND
 
 REPO = Path(__file__).resolve().parents[2]

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from helpers import run_module, watched_fifo
-from hsehv_analysis.analysis import AnalysisOptions, analyse
-from hsehv_analysis.eva import write_evimp1
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.report import run_to_dict
-from hsehv_analysis.synthetic import trip
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.iso.report import run_to_dict
+from hsehv_analysis.recordings.eva import write_evimp1
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
 REAL = (REPO / '..' / 'shared' / 'data' / 'realdata' / 'elevator').resolve()
@@ -119,7 +119,7 @@ def test_plot_panels_share_the_time_axis(tmp_path: Path, monkeypatch: pytest.Mon
     matplotlib.use('Agg')
     from matplotlib.figure import Figure
 
-    from hsehv_analysis.report import plot_run
+    from hsehv_analysis.iso.report import plot_run
 
     seen = []
     orig = Figure.savefig

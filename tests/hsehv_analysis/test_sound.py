@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.sound import sound_levels
+from hsehv_analysis.iso.sound import sound_levels
 
 
 def test_levels() -> None:
@@ -17,9 +17,9 @@ def test_levels() -> None:
 
 def test_evimp1_without_sound_reports_no_level_not_0_dba(tmp_path):
     """An EVIMP1 export written without a sound channel holds noise 0: that is no measurement."""
-    from hsehv_analysis.analysis import analyse
-    from hsehv_analysis.eva import read_evimp1, write_evimp1
-    from hsehv_analysis.synthetic import trip
+    from hsehv_analysis.iso.analysis import analyse
+    from hsehv_analysis.recordings.eva import read_evimp1, write_evimp1
+    from hsehv_analysis.recordings.synthetic import trip
 
     rec = trip(fs=256.0).recording
     assert rec.sound is None

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import (
+from hsehv_analysis.iso.analysis import (
     MAX_GAP_S,
     MAX_MISSING_FRACTION,
     AnalysisOptions,
@@ -21,12 +21,12 @@ from hsehv_analysis.analysis import (
     count_losses,
     iter_runs,
 )
-from hsehv_analysis.csvfile import read_csv
-from hsehv_analysis.kinematics import RunSegmenter, SegmenterOptions, StreamClock
-from hsehv_analysis.livestream import LiveAnalysis, decode_carstate_blocks
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.synthetic import trip
-from hsehv_analysis.typestore import IMU, make_message, typestore
+from hsehv_analysis.iso.kinematics import RunSegmenter, SegmenterOptions, StreamClock
+from hsehv_analysis.iso.livestream import LiveAnalysis, decode_carstate_blocks
+from hsehv_analysis.recordings.csvfile import read_csv
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.synthetic import trip
+from hsehv_analysis.recordings.typestore import IMU, make_message, typestore
 
 REPO = Path(__file__).resolve().parents[2]
 SKY = (REPO / '..' / 'shared' / 'data' / 'realdata' / 'elevator' / 'science_journal_skyscraper').resolve()

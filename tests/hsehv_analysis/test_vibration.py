@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.vibration import half_cycle_peaks, nearest_rank, peak_to_peak
-from hsehv_analysis.weighting import analog_response, apply_exact
+from hsehv_analysis.iso.vibration import half_cycle_peaks, nearest_rank, peak_to_peak
+from hsehv_analysis.iso.weighting import analog_response, apply_exact
 
 
 def test_nearest_rank() -> None:

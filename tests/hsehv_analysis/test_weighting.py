@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.weighting import (
+from hsehv_analysis.iso.weighting import (
     Biquads,
     analog_response,
     apply_exact,

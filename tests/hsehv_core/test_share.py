@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hsehv_analysis.limits import default_limits_file
+from hsehv_analysis.iso.limits import default_limits_file
 from hsehv_bringup.graph import config_file
 from hsehv_core.share import package_file
 from hsehv_opt.config import default_config_path
@@ -18,7 +18,7 @@ from hsehv_ros.paths import share_file
 
 REPO = Path(__file__).resolve().parents[2]
 LOOKUPS = r"""
-from hsehv_analysis.limits import default_limits_file
+from hsehv_analysis.iso.limits import default_limits_file
 from hsehv_opt.config import default_config_path
 from hsehv_ros.paths import share_file
 print(default_config_path())

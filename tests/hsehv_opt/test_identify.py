@@ -6,7 +6,7 @@ instrument would (256 Hz, FIR anti-alias, 0.5 mg sensor noise). Acceptance: k wi
 import numpy as np
 import pytest
 
-from hsehv_analysis.simride import ride_recording, write_ride
+from hsehv_analysis.recordings.simride import ride_recording, write_ride
 from hsehv_opt.identify import (
     IdentificationError,
     IdentifyOptions,

@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from hsehv_analysis.analysis import analyse
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.simride import ride_recording, write_ride
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.simride import ride_recording, write_ride
 from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.identify import IdentificationError, identify
 from hsehv_opt.ride_opt import RideModel, optimise_from_ride, ride_bounds

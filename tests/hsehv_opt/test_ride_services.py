@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from hsehv_analysis.simride import write_ride
+from hsehv_analysis.recordings.simride import write_ride
 
 pytestmark = pytest.mark.ros
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from hsehv_analysis.simride import ride_recording, write_ride
+from hsehv_analysis.recordings.simride import ride_recording, write_ride
 from hsehv_sim.car import KLK2
 from hsehv_sim.errors import InvalidParameterError
 from hsehv_sim.motion import JerkLimitedTrip
@@ -128,8 +128,8 @@ def test_ride_holds_the_trip_response_and_motion(ride):
 
 
 def test_ride_writes_bag_and_csv_that_the_analyser_reads(ride, tmp_path):
-    from hsehv_analysis.analysis import analyse
-    from hsehv_analysis.sources import open_chunks
+    from hsehv_analysis.iso.analysis import analyse
+    from hsehv_analysis.recordings.sources import open_chunks
 
     for path in (write_ride(ride, tmp_path / 'ride'), write_ride(ride, tmp_path / 'ride.csv')):
         chunks, _, _ = open_chunks(path)

@@ -12,16 +12,20 @@ import math
 import sys
 from typing import Any
 
+from hsehv_analysis.diagnosis.diagnose import (
+    add_diagnosis_arguments,
+    diagnose_file,
+    diagnosis_options,
+    finish_diagnosis,
+)
+from hsehv_analysis.errors import AnalysisError, ConfigError, describe
+from hsehv_analysis.iso.analysis import AnalysisOptions
+from hsehv_analysis.iso.boundaries import MODES, BoundaryOptions
+from hsehv_analysis.iso.report import text_table
+from hsehv_analysis.recordings.files import FileOptions, FileResult, analyse_path
+from hsehv_analysis.recordings.sources import TIME_UNITS, SourceOptions
 from hsehv_core import schema
 from hsehv_core.cliargs import OneLineParser, finite
-
-from .analysis import AnalysisOptions
-from .boundaries import MODES, BoundaryOptions
-from .diagnose import add_diagnosis_arguments, diagnose_file, diagnosis_options, finish_diagnosis
-from .errors import AnalysisError, ConfigError, describe
-from .files import FileOptions, FileResult, analyse_path
-from .report import text_table
-from .sources import TIME_UNITS, SourceOptions
 
 
 def parser() -> argparse.ArgumentParser:
@@ -120,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (2 if any input was bad, one line on stderr per file)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ['fleet']:
-        from .fleet import main as fleet_main  # noqa: PLC0415
+        from hsehv_analysis.fleet import main as fleet_main  # noqa: PLC0415
 
         return fleet_main(argv[1:])
     args = parser().parse_args(argv)

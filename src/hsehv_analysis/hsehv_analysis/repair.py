@@ -47,7 +47,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 from ruamel.yaml import YAML
 
-from .errors import RecordingError
+from hsehv_analysis.errors import RecordingError
 
 MAGIC = b'\x89MCAP0\r\n'
 RESERVE_NAME = '.hsehv-reserve'
@@ -781,7 +781,7 @@ class TopicCount:
 
 
 def _digest(msgtype: str, msgdef: MessageDefinition) -> str:
-    from .typestore import bag_typestore  # noqa: PLC0415 - the typestore is only needed for hashes
+    from hsehv_analysis.recordings.typestore import bag_typestore  # noqa: PLC0415 - the typestore is only needed for hashes
 
     try:
         conn = Connection(0, '', msgtype, msgdef, '', 0, ConnectionExtRosbag2('cdr', []), None)

@@ -86,9 +86,9 @@ def _plots(out: Path, before: dict, after: dict, opt) -> list[Path]:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from hsehv_analysis.analysis import AnalysisOptions, iter_runs
-    from hsehv_analysis.bagreader import BagSource
-    from hsehv_analysis.report import plot_run
+    from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
+    from hsehv_analysis.iso.report import plot_run
+    from hsehv_analysis.recordings.bagreader import BagSource
 
     figs = out / 'figures'
     figs.mkdir(parents=True, exist_ok=True)

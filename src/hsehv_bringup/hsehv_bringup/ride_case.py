@@ -6,7 +6,7 @@
    set off line; measured as an instrument would (256 Hz, anti-alias filter, sensor noise) by
    :func:`hsehv_sim.ride.simulate_ride` and written to an MCAP bag (the stand-in for a measurement).
 2. The analyser's ``~/analyse_bag`` gives the ISO 18738 ride quality of the bag.
-3. Diagnosis (:mod:`hsehv_analysis.diagnose`): events and jolts located by height, up and down runs
+3. Diagnosis (:mod:`hsehv_analysis.diagnosis.diagnose`): events and jolts located by height, up and down runs
    matched, rail joints found.
 4. The optimiser's ``~/identify`` gives k, c, the modes and the rail PSD seen by the shoes.
 5. ``~/optimise`` with ``ride_path`` optimises that car under that rail; the chosen design is ridden
@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hsehv_analysis.simride import write_ride
+from hsehv_analysis.recordings.simride import write_ride
 from hsehv_core.units import MG
 
 
@@ -76,10 +76,10 @@ def _ride(car, rail, cfg: dict, seed: int):
 
 def _diagnose(bag: Path, car, cfg: dict):
     """Diagnosis of every run of the bag and across them (joints by height)."""
-    from hsehv_analysis.analysis import AnalysisOptions, iter_runs
-    from hsehv_analysis.bagreader import BagSource
-    from hsehv_analysis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run
-    from hsehv_analysis.modal import ModalOptions
+    from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run
+    from hsehv_analysis.diagnosis.modal import ModalOptions
+    from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
+    from hsehv_analysis.recordings.bagreader import BagSource
 
     modal = ModalOptions() if cfg.get('diagnose_modes', True) else ModalOptions(min_duration_s=1.0e6)
     opts = DiagnosisOptions(shoes=(car.l1, car.l2), modal=modal)
@@ -239,7 +239,7 @@ def _figures(
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from hsehv_analysis.diagplot import plot_lift
+    from hsehv_analysis.diagnosis.diagplot import plot_lift
 
     from .report import readable_axes
 

@@ -35,10 +35,10 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize, signal
 
-from hsehv_analysis.analysis import AnalysisOptions, analyse
 from hsehv_analysis.errors import AnalysisError
-from hsehv_analysis.recording import Recording
-from hsehv_analysis.sources import SourceOptions, open_chunks
+from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.sources import SourceOptions, open_chunks
 from hsehv_core.units import MG
 from hsehv_opt.errors import InvalidInputError, OptimiserError
 from hsehv_sim.car import CarParameters

@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hsehv_analysis.analysis import analyse
-from hsehv_analysis.recording import Recording
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.recordings.recording import Recording
 from hsehv_opt.space import DesignSpace
 from hsehv_sim.car import CarParameters
 from hsehv_sim.motion import JerkLimitedTrip

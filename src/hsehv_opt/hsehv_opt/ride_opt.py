@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hsehv_analysis.analysis import analyse
-from hsehv_analysis.recording import Recording
+from hsehv_analysis.iso.analysis import analyse
+from hsehv_analysis.recordings.recording import Recording
 from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.errors import InvalidInputError
 from hsehv_opt.identify import (

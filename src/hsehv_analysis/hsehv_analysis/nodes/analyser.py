@@ -10,7 +10,7 @@ Three threads, so that nothing can pause the intake:
 - **intake**: a raw subscription that no executor serves; its own thread waits on it and takes every
   message as bytes into a queue (nothing else runs there);
 - **analysis**: decodes the queued bytes in numpy batches and runs the ROS-free
-  :class:`~hsehv_analysis.livestream.LiveAnalysis` (stream clock, run detection, the same
+  :class:`~hsehv_analysis.iso.livestream.LiveAnalysis` (stream clock, run detection, the same
   analysis as for files), publishes results and the live value;
 - **executor** (rclpy, multi-threaded): parameters, the sound level, and ``~/analyse_bag``
   (hsehv_msgs/srv/AnalyseBag), which runs the bag analysis in a child process with a time budget
@@ -49,8 +49,8 @@ from hsehv_ros.qos import RELIABILITY, stream_qos
 from hsehv_ros.stamps import from_ns
 
 if TYPE_CHECKING:
-    from hsehv_analysis.analysis import RunResult
-    from hsehv_analysis.bagjob import BagJob
+    from hsehv_analysis.iso.analysis import RunResult
+    from hsehv_analysis.recordings.bagjob import BagJob
 
 # The analysis library (numpy, scipy, rosbags) is imported when the node is built, after
 # rclpy.init: a Ctrl-C or SIGTERM during the seconds those imports take is then a clean stop.
@@ -356,13 +356,13 @@ class Analyser(Node):
     def __init__(self) -> None:
         """Declare and check parameters; start intake, analysis and the bag service."""
         super().__init__(NAME)
-        from hsehv_analysis.analysis import AnalysisOptions
-        from hsehv_analysis.boundaries import BoundaryOptions
         from hsehv_analysis.errors import AnalysisError
-        from hsehv_analysis.kinematics import SegmenterOptions
-        from hsehv_analysis.limits import get_preset
-        from hsehv_analysis.livestream import LiveAnalysis
-        from hsehv_analysis.recording import parse_axes
+        from hsehv_analysis.iso.analysis import AnalysisOptions
+        from hsehv_analysis.iso.boundaries import BoundaryOptions
+        from hsehv_analysis.iso.kinematics import SegmenterOptions
+        from hsehv_analysis.iso.limits import get_preset
+        from hsehv_analysis.iso.livestream import LiveAnalysis
+        from hsehv_analysis.recordings.recording import parse_axes
 
         self.params = p = Parameters(
             self, SPECS, package='hsehv_analysis', config_file='analyser.yaml', node_name=NAME
@@ -495,7 +495,7 @@ class Analyser(Node):
 
     def on_analyse_bag(self, req: AnalyseBag.Request, resp: AnalyseBag.Response) -> AnalyseBag.Response:
         """Analyse a bag in a child process within bag_timeout; one request at a time; never raise."""
-        from hsehv_analysis.bagjob import safe_message
+        from hsehv_analysis.recordings.bagjob import safe_message
 
         if not self.bag_busy.acquire(blocking=False):
             resp.success = False
@@ -512,8 +512,14 @@ class Analyser(Node):
         return resp
 
     def _analyse_bag(self, req: AnalyseBag.Request, resp: AnalyseBag.Response) -> None:
-        from hsehv_analysis.bagjob import BagJob, BagRefused, BagRequest, BagTimeout, check_bag_entries
-        from hsehv_analysis.limits import load_presets
+        from hsehv_analysis.iso.limits import load_presets
+        from hsehv_analysis.recordings.bagjob import (
+            BagJob,
+            BagRefused,
+            BagRequest,
+            BagTimeout,
+            check_bag_entries,
+        )
 
         try:
             path = check_readable(req.path, allowed_dirs=list(self.params['bag_dirs']), directories=True)

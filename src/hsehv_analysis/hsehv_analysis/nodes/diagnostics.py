@@ -1,7 +1,7 @@
-"""hsehv_msgs/RideDiagnostics from a library diagnosis (:mod:`hsehv_analysis.diagnose`).
+"""hsehv_msgs/RideDiagnostics from a library diagnosis (:mod:`hsehv_analysis.diagnosis.diagnose`).
 
 The analyser publishes one per finished run on ``ride_diagnostics`` when its parameter
-``diagnose`` is true: the run is diagnosed by the same :func:`~hsehv_analysis.diagnose.diagnose_run`
+``diagnose`` is true: the run is diagnosed by the same :func:`~hsehv_analysis.diagnosis.diagnose.diagnose_run`
 as for files, so live and recorded diagnoses agree. SI units (m/s^2, not mg). The diagnosis (its
 modal fit takes seconds) runs on a worker thread of its own, one run after the other, so that it
 never holds up the node's intake of samples.
@@ -15,8 +15,8 @@ from concurrent.futures import ThreadPoolExecutor
 
 from hsehv_msgs.msg import RideDiagnostics
 
-from hsehv_analysis.analysis import RunResult
-from hsehv_analysis.diagnose import DiagnosisOptions, RunDiagnostics, diagnose_run
+from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, RunDiagnostics, diagnose_run
+from hsehv_analysis.iso.analysis import RunResult
 from hsehv_ros.stamps import from_ns
 
 

@@ -3,7 +3,7 @@
 Parameters (defaults in ``config/recorder.yaml``, all read at start-up): ``topics``, ``output``,
 ``storage``, ``reliability``, ``flush_period``, ``drain_quiet``, ``drain_timeout``.
 
-- Every ``flush_period`` the bag is put on disk (:class:`hsehv_analysis.bagwriter.BagWriter`): a
+- Every ``flush_period`` the bag is put on disk (:class:`hsehv_analysis.recordings.bagwriter.BagWriter`): a
   SIGKILL or a power cut loses at most that much; the bag it leaves is read directly by the analyser
   and repaired by ``python -m hsehv_analysis.repair BAG``.
 - On SIGINT or SIGTERM the node keeps taking what DDS has already delivered until no message came
@@ -31,9 +31,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions, install_signal_handlers
 from std_msgs.msg import UInt64
 
-from hsehv_analysis.bagwriter import STORAGES, BagWriter, DiskFullError
 from hsehv_analysis.errors import RecordingError
-from hsehv_analysis.typestore import UnknownTypeError, register_installed, typestore
+from hsehv_analysis.recordings.bagwriter import STORAGES, BagWriter, DiskFullError
+from hsehv_analysis.recordings.typestore import UnknownTypeError, register_installed, typestore
 from hsehv_ros.entry import run
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.qos import RELIABILITY, stream_qos

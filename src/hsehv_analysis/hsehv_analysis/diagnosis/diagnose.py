@@ -1,6 +1,6 @@
 """Diagnosis of lift runs: what shakes, at which frequency, where in the hoistway, and why.
 
-ROS-free; works on an analysed run (:class:`~hsehv_analysis.analysis.RunResult` with traces, so
+ROS-free; works on an analysed run (:class:`~hsehv_analysis.iso.analysis.RunResult` with traces, so
 analyse with ``keep_traces=True``). Per run, :func:`diagnose_run` gives
 
 ``spectrum``
@@ -10,7 +10,7 @@ analyse with ``keep_traces=True``). Per run, :func:`diagnose_run` gives
     five-bin band for a resonance.
 ``events``
     Every peak-to-peak value (two consecutive half-cycles, as ISO 18738-1 counts them, found by
-    :func:`hsehv_analysis.vibration.half_cycle_peaks`) of the Wd/Wk-weighted signal between
+    :func:`hsehv_analysis.iso.vibration.half_cycle_peaks`) of the Wd/Wk-weighted signal between
     boundaries 1 and 2 at or above a threshold (default 50 % of the axis's max pk-pk), with its
     time, the car's position and the value. The time is that of the later half-cycle's peak, as
     for the run's max pk-pk.
@@ -20,10 +20,10 @@ analyse with ``keep_traces=True``). Per run, :func:`diagnose_run` gives
     above ``jolt_snr`` robust standard deviations (1.4826 x median absolute value over boundaries
     0-3). Zero-phase filtering does not delay them, so they locate their cause to the sample.
 ``modes``
-    Horizontal modes of the car from the ride alone: see :mod:`hsehv_analysis.modal`.
+    Horizontal modes of the car from the ride alone: see :mod:`hsehv_analysis.diagnosis.modal`.
 
 Heights are the car's position along the hoistway from the run's start floor (boundary 0), + up,
-from the vertical velocity the analysis integrated (:mod:`hsehv_analysis.kinematics`). Runs of
+from the vertical velocity the analysis integrated (:mod:`hsehv_analysis.iso.kinematics`). Runs of
 one lift (one file or several, up and down) are put into one hoistway frame by
 :func:`diagnose_lift`, which marks what occurs at the same height in both directions as rail
 induced and the rest as car/drive related.
@@ -44,16 +44,15 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
+from hsehv_analysis.diagnosis.modal import ModalOptions, Mode, estimate_modes
+from hsehv_analysis.errors import ConfigError
+from hsehv_analysis.iso.analysis import RunResult
+from hsehv_analysis.iso.kinematics import distance, integrate
+from hsehv_analysis.iso.vibration import half_cycle_peaks
+from hsehv_analysis.recordings.files import FileResult
 from hsehv_core import schema
 from hsehv_core.jsonable import finite_or_none
 from hsehv_core.units import MG
-
-from .analysis import RunResult
-from .errors import ConfigError
-from .files import FileResult
-from .kinematics import distance, integrate
-from .modal import ModalOptions, Mode, estimate_modes
-from .vibration import half_cycle_peaks
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -815,7 +814,7 @@ def diagnose_file(
         for run in stream.runs:
             d = diagnose_run(run, options)
             if plot_dir is not None:
-                from .diagplot import plot_run_diagnostics  # noqa: PLC0415
+                from hsehv_analysis.diagnosis.diagplot import plot_run_diagnostics  # noqa: PLC0415
 
                 plot_run_diagnostics(d, plot_dir, stem=stem)
             run.traces = None
@@ -841,7 +840,7 @@ def finish_diagnosis(
             for rdoc, d in zip(sdoc['runs'], found):
                 rdoc['diagnostics'] = run_diagnostics_to_dict(d)
     if plot_dir is not None and len(runs) > 1:
-        from .diagplot import plot_lift  # noqa: PLC0415
+        from hsehv_analysis.diagnosis.diagplot import plot_lift  # noqa: PLC0415
 
         plot_lift(runs, lift, plot_dir)
     if text:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .vibration import nearest_rank
+from hsehv_analysis.iso.vibration import nearest_rank
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -34,8 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .errors import ConfigError
-from .recording import Recording
+from hsehv_analysis.errors import ConfigError
+from hsehv_analysis.recordings.recording import Recording
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

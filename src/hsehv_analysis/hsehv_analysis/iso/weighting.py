@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import fft as spfft, optimize, signal
 
-from .errors import ConfigError
+from hsehv_analysis.errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 

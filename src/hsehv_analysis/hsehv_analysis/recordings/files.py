@@ -7,7 +7,7 @@ and returns a :class:`FileResult`. Bad input raises a subclass of
 that process many files catch it per file (see ``__main__``)::
 
     from hsehv_analysis.errors import AnalysisError, describe
-    from hsehv_analysis.files import FileOptions, analyse_path
+    from hsehv_analysis.recordings.files import FileOptions, analyse_path
 
     for path in paths:
         try:
@@ -28,11 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import AnalysisOptions, RunResult, analyse_segment, iter_runs
-from .boundaries import manual_segment
-from .errors import AnalysisError, ConfigError, NoRunError, RecordingError
-from .recording import Recording
-from .sources import SourceOptions, Stream, open_streams
+from hsehv_analysis.errors import AnalysisError, ConfigError, NoRunError, RecordingError
+from hsehv_analysis.iso.analysis import AnalysisOptions, RunResult, analyse_segment, iter_runs
+from hsehv_analysis.iso.boundaries import manual_segment
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.sources import SourceOptions, Stream, open_streams
 
 
 @dataclass
@@ -59,7 +59,7 @@ class FileOptions:
             msg = f'--end ({self.end} s) must be after --start ({self.start} s)'
             raise ConfigError(msg)
         if self.plot_dir is not None:
-            from .report import check_output_dir  # noqa: PLC0415
+            from hsehv_analysis.iso.report import check_output_dir  # noqa: PLC0415
 
             check_output_dir(self.plot_dir)
 
@@ -91,8 +91,8 @@ class FileResult:
         return [r for s in self.streams for r in s.runs]
 
     def to_dict(self) -> dict[str, Any]:
-        """Return a JSON-ready dict (runs as in hsehv_analysis.report.run_to_dict)."""
-        from .report import run_to_dict  # noqa: PLC0415
+        """Return a JSON-ready dict (runs as in hsehv_analysis.iso.report.run_to_dict)."""
+        from hsehv_analysis.iso.report import run_to_dict  # noqa: PLC0415
 
         return {
             'source': self.source,
@@ -169,7 +169,7 @@ def _analyse_stream(stream: Stream, options: FileOptions, stem: str, plots: list
         r.topic = stream.topic
         r.frame = stream.frame
         if options.plot_dir is not None:
-            from .report import plot_run  # noqa: PLC0415
+            from hsehv_analysis.iso.report import plot_run  # noqa: PLC0415
 
             plots.extend(plot_run(r, options.plot_dir, stem=stem))
             if not options.analysis.keep_traces:

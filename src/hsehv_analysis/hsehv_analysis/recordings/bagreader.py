@@ -5,8 +5,8 @@ Acceleration topics: ``sensor_msgs/msg/Imu`` (linear_acceleration), ``geometry_m
 Sound: ``std_msgs/msg/Float64`` in dB(A), held from one message to the next.
 
 ``BagSource.chunks`` yields recordings of at most ``chunk`` samples, decoded in batches
-(:mod:`hsehv_analysis.cdr`) with the message definitions the bag carries
-(:func:`hsehv_analysis.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
+(:mod:`hsehv_analysis.recordings.cdr`) with the message definitions the bag carries
+(:func:`hsehv_analysis.recordings.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
 without footer, an sqlite3 write-ahead log beside the database) is read up to its last complete
 message through :class:`hsehv_analysis.repair.CrashedBag`, with a warning that names the repair
 command. A message that cannot be decoded is counted and skipped.
@@ -26,12 +26,12 @@ from rosbags.rosbag2 import Reader as Reader2
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from .cdr import Encoding, decode_batch, decode_carstate
-from .errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
-from .kinematics import StreamClock
-from .recording import Recording, parse_axes
-from .repair import CrashedBag, RepairError, needs_recovery, storage_file
-from .typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
+from hsehv_analysis.errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
+from hsehv_analysis.iso.kinematics import StreamClock
+from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
+from hsehv_analysis.recordings.recording import Recording, parse_axes
+from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
+from hsehv_analysis.repair import CrashedBag, RepairError, needs_recovery, storage_file
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
 

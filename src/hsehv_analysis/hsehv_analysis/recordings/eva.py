@@ -13,11 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.textio import CHUNK_ROWS, Table, head_lines, iter_rows
 from hsehv_core.units import MG
-
-from .errors import RecordingError, UnsupportedFormatError
-from .recording import Recording
-from .textio import CHUNK_ROWS, Table, head_lines, iter_rows
 
 MAGIC = 'EVIMP1'
 

@@ -6,11 +6,10 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hsehv_analysis.iso.analysis import RunResult
 from hsehv_core.jsonable import jsonable
 from hsehv_core.paths import PathRefused, prepare_output_dir
 from hsehv_core.units import MG
-
-from .analysis import RunResult
 
 
 def run_to_dict(run: RunResult) -> dict[str, Any]:
@@ -177,7 +176,7 @@ def text_table(runs: list[RunResult]) -> str:
 
 def check_output_dir(directory: Path | str) -> Path:
     """Create directory if needed and check that files can be written into it; raise ConfigError if not."""
-    from .errors import ConfigError  # noqa: PLC0415
+    from hsehv_analysis.errors import ConfigError  # noqa: PLC0415
 
     try:
         return prepare_output_dir(directory, '--plot')

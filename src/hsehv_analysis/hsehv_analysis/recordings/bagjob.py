@@ -1,7 +1,7 @@
 """Bag analysis in a child process with a time budget: the work behind the analyser's ~/analyse_bag.
 
 The analyser node must keep taking its live stream while a bag of millions of messages is read, so
-the bag is analysed by ``python -m hsehv_analysis.bagjob`` in its own process (its own interpreter,
+the bag is analysed by ``python -m hsehv_analysis.recordings.bagjob`` in its own process (its own interpreter,
 no shared lock with the node), which the node kills when the budget is spent or the node stops.
 The request goes to the child's stdin and the results come back on its stdout, pickled.
 
@@ -22,14 +22,13 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hsehv_analysis.errors import AnalysisError
+from hsehv_analysis.iso.analysis import AnalysisOptions, RunResult
+from hsehv_analysis.iso.boundaries import BoundaryOptions
+from hsehv_analysis.iso.kinematics import SegmenterOptions
+from hsehv_analysis.recordings.files import FileOptions, analyse_path
+from hsehv_analysis.recordings.sources import SourceOptions
 from hsehv_core.text import one_line
-
-from .analysis import AnalysisOptions, RunResult
-from .boundaries import BoundaryOptions
-from .errors import AnalysisError
-from .files import FileOptions, analyse_path
-from .kinematics import SegmenterOptions
-from .sources import SourceOptions
 
 
 class BagRefused(AnalysisError):
@@ -136,7 +135,7 @@ class BagJob:
         """Start the child and hand it the request."""
         self.request = request
         self.proc = subprocess.Popen(
-            [sys.executable, '-m', 'hsehv_analysis.bagjob'],
+            [sys.executable, '-m', 'hsehv_analysis.recordings.bagjob'],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
@@ -191,7 +190,8 @@ def main() -> None:
 
 
 if __name__ == '__main__':
-    # run the copy imported under its own name, so that the reply pickles as hsehv_analysis.bagjob.BagReply
-    from hsehv_analysis.bagjob import main as _main  # noqa: PLW0406
+    # run the copy imported under its own name, so that the reply pickles as
+    # hsehv_analysis.recordings.bagjob.BagReply
+    from hsehv_analysis.recordings.bagjob import main as _main  # noqa: PLW0406
 
     _main()

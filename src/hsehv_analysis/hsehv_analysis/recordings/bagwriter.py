@@ -4,7 +4,8 @@
 calls it at least once a second) puts what was written on disk: MCAP closes the pending chunk and
 syncs the file, sqlite3 commits (write-ahead log, checkpointed often). A process killed between two
 flushes loses only what came after the last one, and the bag it leaves is read directly by
-:class:`hsehv_analysis.bagreader.BagSource` and repaired by :mod:`hsehv_analysis.repair`. A full disk
+:class:`hsehv_analysis.recordings.bagreader.BagSource` and repaired by :mod:`hsehv_analysis.repair`.
+A full disk
 closes the bag with what fitted (a small reserve file is kept in the bag folder and given up for the
 index) and raises :class:`DiskFullError`. :func:`check_output` refuses an existing or unwritable
 output path before anything is created.
@@ -29,11 +30,18 @@ from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys.store import Typestore
 
-from .cdr import layout
-from .errors import RecordingError, UnsupportedFormatError
-from .recording import Recording
-from .repair import RESERVE_NAME, RepairError, repair, repair_hint
-from .typestore import CARSTATE, FLOAT64, IMU, carstate_block, make_message, typestore
+from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
+from hsehv_analysis.recordings.cdr import layout
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.typestore import (
+    CARSTATE,
+    FLOAT64,
+    IMU,
+    carstate_block,
+    make_message,
+    typestore,
+)
+from hsehv_analysis.repair import RESERVE_NAME, RepairError, repair, repair_hint
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage names accepted by the writers."""

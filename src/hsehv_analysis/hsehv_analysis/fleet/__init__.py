@@ -33,17 +33,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hsehv_analysis.errors import AnalysisError, RecordingError, UnsupportedFormatError, describe
+from hsehv_analysis.iso.analysis import AnalysisOptions, RunResult
+from hsehv_analysis.iso.boundaries import MODES, BoundaryOptions
+from hsehv_analysis.recordings.files import FileOptions, FileResult, analyse_path
+from hsehv_analysis.recordings.sources import SourceOptions, detect_format
 from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, add_cluster_arguments
 from hsehv_core.cluster import dask_client
 from hsehv_core.jsonable import finite_or_none as _num, jsonable
 from hsehv_core.progress import Progress
 from hsehv_core.tables import table_format, write_arrow_table
-
-from .analysis import AnalysisOptions, RunResult
-from .boundaries import MODES, BoundaryOptions
-from .errors import AnalysisError, RecordingError, UnsupportedFormatError, describe
-from .files import FileOptions, FileResult, analyse_path
-from .sources import SourceOptions, detect_format
 
 TABLE_SUFFIXES = ('.parquet', '.pq', '.csv')
 #: Suffixes that name a recording even when the file cannot be recognised (an empty .csv is a
@@ -287,7 +286,7 @@ class FleetOptions:
 
 def analyse_one(path: str, options: FleetOptions) -> FileResult:
     """Every stream and run of one recording, analysed by the library as ``python -m hsehv_analysis
-    FILE`` does (:func:`hsehv_analysis.files.analyse_path`).
+    FILE`` does (:func:`hsehv_analysis.recordings.files.analyse_path`).
 
     Raises the library's errors (AnalysisError, one line) for a file that cannot be analysed,
     NoRunError when no stream holds a run.
@@ -395,12 +394,12 @@ def one_line(err: BaseException, path: str = '') -> str:
 def _diagnostics(run: RunResult) -> str:
     """The diagnose module's result for one run, as JSON (``diagnose_run`` then
     ``run_diagnostics_to_dict``, the module's own JSON form without the traces)."""
-    from . import diagnose  # type: ignore[attr-defined]
+    from hsehv_analysis.diagnosis import diagnose  # type: ignore[attr-defined]
 
     run_fn = getattr(diagnose, 'diagnose_run', None)
     to_dict = getattr(diagnose, 'run_diagnostics_to_dict', None)
     if run_fn is None or to_dict is None:
-        msg = 'hsehv_analysis.diagnose has no diagnose_run and run_diagnostics_to_dict'
+        msg = 'hsehv_analysis.diagnosis.diagnose has no diagnose_run and run_diagnostics_to_dict'
         raise AnalysisError(msg)
     return json.dumps(to_dict(run_fn(run)), default=_json_default, allow_nan=False)
 
@@ -815,8 +814,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.diagnose:
             import importlib.util
 
-            if importlib.util.find_spec('hsehv_analysis.diagnose') is None:
-                raise ValueError('--diagnose needs hsehv_analysis.diagnose, '
+            if importlib.util.find_spec('hsehv_analysis.diagnosis.diagnose') is None:
+                raise ValueError('--diagnose needs hsehv_analysis.diagnosis.diagnose, '
                                  'which this installation does not have')
         for d in args.dirs:
             if not Path(d).exists():
@@ -828,7 +827,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  stamp=args.stamp),
             diagnose=args.diagnose,
         )
-        from .recording import parse_axes
+        from hsehv_analysis.recordings.recording import parse_axes
 
         parse_axes(args.axes)
     except (ValueError, AnalysisError) as err:
@@ -858,7 +857,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"total      {time.perf_counter() - t0:.1f} s (with the cluster's start and stop)")
     print(f'table      {table}')
     if args.report:
-        from .fleet_report import write_report
+        from hsehv_analysis.fleet.report import write_report
 
         paths = write_report(rows, args.report, metric=args.report_metric)
         print(f'report     {", ".join(str(p) for p in paths)}')

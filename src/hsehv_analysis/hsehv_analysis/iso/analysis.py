@@ -9,15 +9,27 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .boundaries import Boundaries, BoundaryOptions, Sensitivity, boundary_sensitivity, place_boundaries
-from .errors import ConfigError, NoRunError, RecordingError
-from .kinematics import RunSegmenter, Segment, SegmenterOptions, StreamClock, distance, velocity
-from .limits import Verdict, evaluate, get_preset
-from .motion import MotionMetrics, lsq_slope, motion_metrics
-from .recording import Recording
-from .sound import SoundLevels, sound_levels
-from .vibration import PeakToPeak, peak_to_peak
-from .weighting import (
+from hsehv_analysis.errors import ConfigError, NoRunError, RecordingError
+from hsehv_analysis.iso.boundaries import (
+    Boundaries,
+    BoundaryOptions,
+    Sensitivity,
+    boundary_sensitivity,
+    place_boundaries,
+)
+from hsehv_analysis.iso.kinematics import (
+    RunSegmenter,
+    Segment,
+    SegmenterOptions,
+    StreamClock,
+    distance,
+    velocity,
+)
+from hsehv_analysis.iso.limits import Verdict, evaluate, get_preset
+from hsehv_analysis.iso.motion import MotionMetrics, lsq_slope, motion_metrics
+from hsehv_analysis.iso.sound import SoundLevels, sound_levels
+from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
+from hsehv_analysis.iso.weighting import (
     AXIS_WEIGHTING,
     MOTION_CUTOFF_HZ,
     MOTION_FILTER,
@@ -25,6 +37,7 @@ from .weighting import (
     apply_exact,
     motion_lowpass,
 )
+from hsehv_analysis.recordings.recording import Recording
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -494,7 +507,7 @@ def iter_runs(
 ) -> Iterator[RunResult]:
     """Analyse a stream of recording chunks run by run (memory: the current run).
 
-    The samples go through a :class:`~hsehv_analysis.kinematics.StreamClock` first, as in the live
+    The samples go through a :class:`~hsehv_analysis.iso.kinematics.StreamClock` first, as in the live
     analyser: a stamp far from the recording's clock (a corrupt time value) is dropped instead of
     cutting the ride in two, a stamp going back is dropped, a real time jump is taken.
 

@@ -6,7 +6,7 @@ Recognised columns (case-insensitive): time ``t``/``time``/``timestamp`` [s]; ``
 Without a time column a ``# sample_rate: <Hz>`` comment line is required. ``--columns`` maps any
 header (``t=relative_time,z=AccZ``, names or 1-based numbers), ``--time-unit`` and ``--accel-unit``
 give the units. Axes that are not in the file are reported as absent. Phone-app exports are
-recognised by their headers (:mod:`hsehv_analysis.phone`). Empty cells are an error naming line
+recognised by their headers (:mod:`hsehv_analysis.recordings.phone`). Empty cells are an error naming line
 and column unless the rows are asynchronous (``--empty-cells interpolate``, the default for
 Science Journal and Physics Toolbox): then the rows holding the vertical axis are the samples and
 the other axes are interpolated linearly at their times.
@@ -24,14 +24,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
+from hsehv_analysis.errors import ConfigError, RecordingError
+from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.textio import CHUNK_ROWS, Table, column_detail, column_name, iter_rows, sniff
 from hsehv_core.units import MG
 
-from .errors import ConfigError, RecordingError
-from .recording import Recording
-from .textio import CHUNK_ROWS, Table, column_detail, column_name, iter_rows, sniff
-
 if TYPE_CHECKING:
-    from .sources import SourceOptions
+    from hsehv_analysis.recordings.sources import SourceOptions
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -139,8 +138,8 @@ def _apply_columns(lay: CsvLayout, spec: str, accel_scale: float | None) -> None
 
 def csv_layout(path: Path, fmt: str = 'csv', options: SourceOptions | None = None) -> CsvLayout:
     """Sniff a CSV file and decide which columns to read (options: --columns and units)."""
-    from .phone import FORMATS, layout  # noqa: PLC0415
-    from .sources import TIME_UNITS  # noqa: PLC0415
+    from hsehv_analysis.recordings.phone import FORMATS, layout  # noqa: PLC0415
+    from hsehv_analysis.recordings.sources import TIME_UNITS  # noqa: PLC0415
 
     table = sniff(path)
     lay = CsvLayout(table, format=fmt)
@@ -204,7 +203,7 @@ def _time_unit(name: str) -> float | None:
 
 
 def _looks_like_clock(table: Table, col: int) -> bool:
-    from .textio import _split, head_lines  # noqa: PLC0415
+    from hsehv_analysis.recordings.textio import _split, head_lines  # noqa: PLC0415
 
     for line in head_lines(table.path, table.data_line + 3)[table.data_line - 1 :]:
         if line.strip() and not line.lstrip().startswith('#'):
@@ -384,7 +383,7 @@ def _orientation(cols: dict[str, FloatArray], t: FloatArray) -> list[str]:
 
 def read_csv(path: Path | str, options: SourceOptions | None = None) -> Recording:
     """Read a whole CSV recording into one recording."""
-    from .sources import detect_format  # noqa: PLC0415
+    from hsehv_analysis.recordings.sources import detect_format  # noqa: PLC0415
 
     path = Path(path)
     lay = csv_layout(path, detect_format(path), options)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .recording import Recording
+from hsehv_analysis.recordings.recording import Recording
 
 FloatArray = npt.NDArray[np.float64]
 

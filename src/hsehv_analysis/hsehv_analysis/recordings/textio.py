@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from .errors import RecordingError
+from hsehv_analysis.errors import RecordingError
 
 FloatArray = npt.NDArray[np.float64]
 

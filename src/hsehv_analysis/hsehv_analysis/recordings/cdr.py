@@ -18,8 +18,8 @@ import numpy as np
 import numpy.typing as npt
 from rosbags.typesys.store import Typestore
 
-from .errors import UnsupportedFormatError
-from .typestore import ACCEL, CARSTATE, IMU, make_message, typestore
+from hsehv_analysis.errors import UnsupportedFormatError
+from hsehv_analysis.recordings.typestore import ACCEL, CARSTATE, IMU, make_message, typestore
 
 FloatArray = npt.NDArray[np.float64]
 Encoding = Literal['cdr', 'ros1']

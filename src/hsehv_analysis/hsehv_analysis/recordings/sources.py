@@ -2,7 +2,7 @@
 
 Inputs: rosbag2 bags (folder, .mcap, .db3; also left by a crash), ROS 1 bags (.bag), EVIMP1 text,
 phone-app CSV exports (phyphox, Science Journal, Physics Toolbox Sensor Suite, SensorLog; see
-:mod:`hsehv_analysis.phone`) and generic CSV.
+:mod:`hsehv_analysis.recordings.phone`) and generic CSV.
 A bag gives one stream per acceleration topic; every other input gives one stream. Only regular
 files and folders are opened: FIFOs, devices and sockets are refused before anything is read.
 """
@@ -16,12 +16,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hsehv_analysis.errors import ConfigError, RecordingError, TopicNotFoundError, UnsupportedFormatError
+from hsehv_analysis.recordings.bagreader import BagSource, OpenBag, is_ros1_bag, open_bag
+from hsehv_analysis.recordings.recording import Recording, parse_axes
+from hsehv_analysis.recordings.typestore import ACCEL_TYPES
 from hsehv_core.paths import special_kind
-
-from .bagreader import BagSource, OpenBag, is_ros1_bag, open_bag
-from .errors import ConfigError, RecordingError, TopicNotFoundError, UnsupportedFormatError
-from .recording import Recording, parse_axes
-from .typestore import ACCEL_TYPES
 
 TIME_UNITS = {'s': 1.0, 'ms': 1e-3, 'us': 1e-6, 'ns': 1e-9}
 """Time units of CSV time columns and their factor to seconds."""
@@ -116,7 +115,7 @@ def check_input_path(path: Path) -> str:
 
 
 def detect_format(path: Path) -> str:
-    """Return "bag", "evimp1", "csv" or a phone-app format name (see hsehv_analysis.phone)."""
+    """Return "bag", "evimp1", "csv" or a phone-app format name (see hsehv_analysis.recordings.phone)."""
     kind = check_input_path(path)
     if kind == 'dir':
         bag_files = any(path.glob('*.mcap')) or any(path.glob('*.db3'))
@@ -126,11 +125,11 @@ def detect_format(path: Path) -> str:
         return 'bag'
     if path.suffix in ('.mcap', '.db3', '.bag') or is_ros1_bag(path):
         return 'bag'
-    from .eva import is_evimp1  # noqa: PLC0415
+    from hsehv_analysis.recordings.eva import is_evimp1  # noqa: PLC0415
 
     if is_evimp1(path):
         return 'evimp1'
-    from .phone import detect_phone  # noqa: PLC0415
+    from hsehv_analysis.recordings.phone import detect_phone  # noqa: PLC0415
 
     phone = detect_phone(path)
     if phone is not None:
@@ -206,13 +205,13 @@ def open_streams(path: Path | str, options: SourceOptions | None = None) -> list
         msg = f'{path}: --topic applies to bags only ({fmt} files have no topics)'
         raise ConfigError(msg)
     if fmt == 'evimp1':
-        from .eva import iter_evimp1  # noqa: PLC0415
+        from hsehv_analysis.recordings.eva import iter_evimp1  # noqa: PLC0415
 
         def opener() -> Iterator[Recording]:
             return iter_evimp1(path)
         rate = _evimp1_rate(path)
     else:
-        from .csvfile import csv_layout, iter_csv  # noqa: PLC0415
+        from hsehv_analysis.recordings.csvfile import csv_layout, iter_csv  # noqa: PLC0415
 
         layout = csv_layout(path, fmt, options)
         rate = layout.sample_rate
@@ -228,7 +227,7 @@ def open_streams(path: Path | str, options: SourceOptions | None = None) -> list
 
 
 def _evimp1_rate(path: Path) -> float:
-    from .eva import read_header
+    from hsehv_analysis.recordings.eva import read_header
 
     return read_header(path)
 

@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.diagnosis.diagnose import AXES, LiftDiagnostics, RunDiagnostics
 from hsehv_core.units import MG
-
-from .diagnose import AXES, LiftDiagnostics, RunDiagnostics
 
 AXIS_LABEL = {'x': 'X (front-back)', 'y': 'Y (side-side)', 'z': 'Z (vertical)'}
 AXIS_WEIGHTING_NAME = {'x': 'Wd', 'y': 'Wd', 'z': 'Wk'}

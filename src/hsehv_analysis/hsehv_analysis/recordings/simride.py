@@ -9,9 +9,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from .bagwriter import write_bag
-from .csvfile import write_csv
-from .recording import Recording
+from hsehv_analysis.recordings.bagwriter import write_bag
+from hsehv_analysis.recordings.csvfile import write_csv
+from hsehv_analysis.recordings.recording import Recording
 
 
 def ride_recording(ride: Any, source: str = 'hsehv_sim simulated ride') -> Recording:

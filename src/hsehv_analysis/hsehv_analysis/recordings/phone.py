@@ -33,10 +33,9 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
+from hsehv_analysis.recordings.textio import Table, sniff
 from hsehv_core.units import MG
-
-from .errors import RecordingError, UnsupportedFormatError
-from .textio import Table, sniff
 
 G0 = MG * 1000.0
 """Standard gravity [m/s^2]."""

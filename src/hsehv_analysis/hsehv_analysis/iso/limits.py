@@ -9,10 +9,9 @@ from typing import Any
 
 import yaml
 
+from hsehv_analysis.errors import ConfigError
 from hsehv_core.share import package_file
 from hsehv_core.units import MG
-
-from .errors import ConfigError
 
 UNITS = {'m/s^2': 1.0, 'mg': MG, 'dBA': 1.0, 'dB(A)': 1.0, 'm/s^3': 1.0, 'm/s': 1.0}
 METRICS = (

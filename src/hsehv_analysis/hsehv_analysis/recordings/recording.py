@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .errors import RecordingError
+from hsehv_analysis.errors import RecordingError
 
 FloatArray = npt.NDArray[np.float64]
 

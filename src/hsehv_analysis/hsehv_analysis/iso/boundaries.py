@@ -29,10 +29,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.ndimage import uniform_filter1d
 
-from .errors import ConfigError, RecordingError
-from .kinematics import Segment
-from .recording import Recording
-from .vibration import PeakToPeak, peak_to_peak
+from hsehv_analysis.errors import ConfigError, RecordingError
+from hsehv_analysis.iso.kinematics import Segment
+from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
+from hsehv_analysis.recordings.recording import Recording
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -226,7 +226,7 @@ def boundary_sensitivity(
     of each statistic includes the reported value. A spread above 5 % of the reported value is
     warned about: the result then depends on where the constant-speed region is taken to begin or end.
     """
-    from . import MG  # noqa: PLC0415
+    from hsehv_analysis import MG
 
     rules = [BoundaryOptions('velocity_plateau', fraction=f) for f in ADMISSIBLE_FRACTIONS]
     rules.append(BoundaryOptions('jerk'))

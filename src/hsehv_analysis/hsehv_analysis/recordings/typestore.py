@@ -23,7 +23,7 @@ from rosbags.interfaces import Connection, MessageDefinitionFormat, Nodetype
 from rosbags.typesys import Stores, TypesysError, get_types_from_idl, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-from .errors import UnsupportedFormatError
+from hsehv_analysis.errors import UnsupportedFormatError
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -57,7 +57,7 @@ def _msg_dirs(package: str) -> list[Path]:
 
 def _source_msg_dir(package: str) -> Path | None:
     """``src/<package>/msg`` when this module runs from the source tree (tests, ``python -m``)."""
-    d = Path(__file__).resolve().parents[2] / package / 'msg'
+    d = Path(__file__).resolve().parents[3] / package / 'msg'
     return d if d.is_dir() else None
 
 
