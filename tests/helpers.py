@@ -17,6 +17,7 @@ PACKAGES_OF = {
     'hsehv_analysis': ('hsehv_analysis',),
     'hsehv_sim': ('hsehv_sim',),
     'hsehv_opt': ('hsehv_opt', 'hsehv_sim', 'hsehv_analysis'),
+    'hsehv_control': ('hsehv_control', 'hsehv_sim', 'hsehv_analysis', 'hsehv_opt'),
 }
 """The source packages a command's process sees: its own and what it depends on, nothing more (so a
 test also fails when a module imports a package it must not need)."""

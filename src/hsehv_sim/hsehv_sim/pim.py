@@ -83,13 +83,23 @@ class StreamingIntegrator:
         self.r: np.ndarray | None = None
         self.steps = 0
 
-    def push(self, r: np.ndarray, skipped: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    def push(self, r: np.ndarray, skipped: int = 0,
+             held: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Advance through the samples whose loads are the rows of ``r`` (m, n).
 
         ``skipped`` samples missing before ``r[0]`` are bridged by one step of ``(skipped + 1) dt``
-        with the load linear across the gap. Returns (states, state derivatives), each (m, n).
+        with the load linear across the gap. ``held`` (m, n), optional: a further load held constant
+        over the step that ends at each sample (e.g. actuator forces, zero-order hold); the row of
+        the very first sample of a stream (no step ends there) is ignored. Without ``held`` the
+        result is exactly that of the passive model. Returns (states, state derivatives), each
+        (m, n); the derivatives hold ``r`` only (the left limit of a held load is the caller's).
         """
         r = np.atleast_2d(np.asarray(r, dtype=float))
+        if held is not None:
+            held = np.atleast_2d(np.asarray(held, dtype=float))
+            if held.shape != r.shape:
+                msg = f'held load must have the shape of r {r.shape}, got {held.shape}'
+                raise ValueError(msg)
         m = r.shape[0]
         st = self.stepper
         states = np.empty((m, st.h.shape[-1]))
@@ -102,6 +112,8 @@ class StreamingIntegrator:
         elif skipped > 0:
             bridge = LinearLoadStepper(st.h, st.dt * (skipped + 1), self.doublings)
             self.z = bridge.step(self.z, self.r, r[0])
+            if held is not None:
+                self.z = self.z - bridge.f_matrix @ held[0]
             states[0] = self.z
             first = 1
             self.steps += skipped + 1
@@ -109,6 +121,9 @@ class StreamingIntegrator:
             loads = np.concatenate([r[first - 1:first] if first else self.r[None, :], r[first:]])
             b = -(np.diff(loads, axis=0) / st.dt) @ st.h_inv.T
             forcing = (b - loads[:-1]) @ st.f_matrix.T + b * st.dt
+            if held is not None:
+                # constant load over a step: (T - I) H^-1 q = -F q
+                forcing = forcing - held[first:] @ st.f_matrix.T
             t_matrix = st.t_matrix
             z = self.z
             for i in range(first, m):

@@ -70,13 +70,20 @@ def point_row(point) -> np.ndarray:
 
 
 class CarSystem:
-    """State-space matrices of one design: ``z' = H z + Rd u + Rv u'``."""
+    """State-space matrices of one design: ``z' = H z + Rd u + Rv u' + Rf f`` (f: shoe forces)."""
 
     def __init__(self, car: CarParameters) -> None:
         self.car = car
         _, minv, K, C, B = design_arrays(car.k, car.c, car.l1, car.l2, m=car.m, J=car.J, load=car.load)
         self.h = state_matrix_from(minv, K, C)
         self.rd, self.rv = load_matrices(minv, B, car.k, car.c)
+        self.rf = np.zeros((4, 4))
+        self.rf[2:, :] = minv @ B
+
+    def force_load(self, f: np.ndarray) -> np.ndarray:
+        """State load of forces f [N] acting on the car at shoes 1-4 (+ towards +y), (..., 4):
+        eq 9's Q gains [f1 + f2 + f3 + f4, l2 (f2 + f4) - l1 (f1 + f3)]."""
+        return np.asarray(f, dtype=float) @ self.rf.T
 
     def load(self, u: np.ndarray, u_dot: np.ndarray) -> np.ndarray:
         """State load r for shoe displacements u [m] and velocities u' [m/s], (..., 4)."""

@@ -1,0 +1,5 @@
+"""Exceptions of the control library."""
+
+
+class ControllerError(ValueError):
+    """A controller cannot be made: bad option, force limit, car, or an unstable design (one line)."""
