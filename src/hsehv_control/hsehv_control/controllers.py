@@ -204,6 +204,7 @@ class LQG(Controller):
         'speed': KLK2_RATED_SPEED,
         'rail_noise': 1.0,
         'model_noise': 0.05,
+        'disturbance_noise': 0.5,
         'leak_hz': 0.05,
         'delay_s': DEFAULT_DELAY_S,
         'bandwidth_hz': DEFAULT_BANDWIDTH_HZ,
@@ -214,8 +215,9 @@ class LQG(Controller):
     """Weights (per sample): ``accel_weight`` on (y'' / 1 mg)^2, ``rot_weight`` on (1 m theta'' / 1 mg)^2,
     ``gap_weight`` on (gap / 1 mm)^2 per shoe, ``force_weight`` on (command / 100 N)^2 per shoe.
     Model: ``speed`` [m/s] of the rail model, ``rail_noise`` [1] scales its FRA-class-6 rate intensity,
-    ``model_noise`` [m/s^2 rms per sqrt(s)] is process noise on the car's accelerations (model
-    error), ``leak_hz`` the rail states' leak [Hz]; ``delay_s`` and ``bandwidth_hz`` the actuator
+    ``model_noise`` [m/s^2 rms per sqrt(s)] is process noise on the car's accelerations,
+    ``disturbance_noise`` [m/s^3 rms per sqrt(s)] drives the unknown-force states (model error),
+    ``leak_hz`` the rail and force states' leak [Hz]; ``delay_s`` and ``bandwidth_hz`` the actuator
     assumed; ``*_noise`` the sensors' rms assumed."""
 
     uses_map = False
@@ -235,8 +237,11 @@ class LQG(Controller):
         h = sys_.h
         leak = 2.0 * math.pi * o['leak_hz']
         corner = FRA_CLASS6_CUTOFF * o['speed']  # rad/s: the rail rate's first-order corner
-        # continuous states: [y, theta, y', theta', u1..u4, s1..s4]; u' = -leak u + s; s' = -corner s + w
-        n = 12
+        # continuous states: [y, theta, y', theta', u1..u4, s1..s4, d_y, d_theta]; u' = -leak u + s;
+        # s' = -corner s + w; d: unknown generalised accelerations (model error: the plant is not the
+        # car designed for), d' = -leak d + w_d, so that the filter explains a mismatch by a force
+        # instead of by a wrong state, and the regulator compensates it
+        n = 14
         a = np.zeros((n, n))
         a[:4, :4] = h
         # rail load: B (k u + c u') with u' = -leak u + s
@@ -245,6 +250,9 @@ class LQG(Controller):
         a[4:8, 4:8] = -leak * np.eye(4)
         a[4:8, 8:12] = np.eye(4)
         a[8:12, 8:12] = -corner * np.eye(4)
+        a[2, 12] = 1.0
+        a[3, 13] = 1.0
+        a[12:14, 12:14] = -leak * np.eye(2)
         b = np.zeros((n, 4))
         b[:4, :] = sys_.rf
         try:
@@ -268,6 +276,9 @@ class LQG(Controller):
         qn[8:12, 8:12] = w_rail * self.dt * np.eye(4)
         qn[2, 2] = (o['model_noise'] ** 2) * self.dt
         qn[3, 3] = (o['model_noise'] / max(car.l1, car.l2)) ** 2 * self.dt
+        lever = max(car.l1, car.l2)
+        qn[12, 12] = o['disturbance_noise'] ** 2 * self.dt
+        qn[13, 13] = (o['disturbance_noise'] / lever) ** 2 * self.dt
         qn[:4, :4] += 1e-16 * np.eye(4)
         rn = np.diag(
             [max(o['ay_noise'], 1e-6) ** 2, max(o['atheta_noise'], 1e-6) ** 2]
