@@ -195,18 +195,19 @@ class RailMap:
 
 
 def integrate_twice(a: np.ndarray, dt: float, highpass_hz: float) -> np.ndarray:
-    """Displacement from acceleration sampled every ``dt`` s: -A / w^2 in the frequency domain,
-    with the band below ``highpass_hz`` removed (a raised-cosine taper over one octave below it)."""
+    """Displacement from acceleration sampled every ``dt`` s, offline: ``-A / w^2`` in the frequency
+    domain (the record, mean removed, zero-padded to twice its length) above ``highpass_hz``, with a
+    raised-cosine taper over the octave below it. Motion below the band is not recovered; a record
+    cut in the middle of a motion leaks into the low bins near its ends."""
+    a = np.asarray(a, dtype=float)
     n = a.size
-    nfft = 2 * n  # zero padding: no wrap-around of the ends
+    nfft = 2 * n
     spec = np.fft.rfft(a - a.mean(), nfft)
     f = np.fft.rfftfreq(nfft, dt)
-    w = 2.0 * np.pi * f
     gain = np.zeros_like(f)
     band = f >= highpass_hz
     gain[band] = 1.0
     taper = (f >= 0.5 * highpass_hz) & ~band
     gain[taper] = 0.5 - 0.5 * np.cos(np.pi * (f[taper] / (0.5 * highpass_hz) - 1.0))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        h = np.where(f > 0, -gain / (w * w), 0.0)
-    return np.fft.irfft(spec * h, nfft)[:n]
+    w2 = (2.0 * np.pi * np.where(f > 0, f, 1.0)) ** 2
+    return np.fft.irfft(spec * np.where(f > 0, -gain / w2, 0.0), nfft)[:n]

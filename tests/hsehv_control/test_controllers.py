@@ -1,0 +1,97 @@
+"""Controllers: each designs itself from the car it is given; bad input is one ControllerError line."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hsehv_control.controllers import CONTROLLERS, ControllerError, make_controller
+from hsehv_control.railmap import RailMap
+from hsehv_sim.car import KLK2
+from hsehv_sim.sensors import SensorReading
+
+DT = 1.0e-3
+FLAT_MAP = RailMap(height=np.array([0.0, 500.0]), deviation=np.zeros((2, 4)))
+
+
+def reading(ay=0.0, gap=(0.0, 0.0, 0.0, 0.0), height=10.0):
+    return SensorReading(dt=DT, car_height=height, car_speed=7.0, ay=ay, atheta=0.0, gap=np.array(gap, float))
+
+
+@pytest.mark.parametrize('name', CONTROLLERS)
+def test_every_controller_answers_within_the_limit(name):
+    ctl = make_controller(name, car=KLK2, dt=DT, force_limit=5.0, rail_map=FLAT_MAP)
+    assert ctl.name == name
+    assert isinstance(ctl.options, dict)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        f = ctl.step(reading(ay=rng.normal(0, 0.5), gap=rng.normal(0, 2e-3, 4)))
+        assert f.shape == (4,) and np.all(np.isfinite(f)) and np.max(np.abs(f)) <= 5.0
+    ctl.reset()
+
+
+def test_passive_is_zero():
+    ctl = make_controller('none', car=KLK2, dt=DT, force_limit=300.0)
+    assert np.all(ctl.step(reading(ay=1.0, gap=(1e-3,) * 4)) == 0.0)
+
+
+def test_designed_from_the_car_it_is_given():
+    a = make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0)
+    b = make_controller('lqr', car=replace(KLK2, k=2.0e5), dt=DT, force_limit=300.0)
+    assert not np.allclose(a.gain_x, b.gain_x)
+    sa = make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0)
+    sb = make_controller('skyhook', car=replace(KLK2, m=3000.0), dt=DT, force_limit=300.0)
+    assert sb.options['gain'] > sa.options['gain']
+
+
+def test_skyhook_pushes_against_the_velocity():
+    ctl = make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0, options={'gain': 1000.0})
+    for _ in range(10):
+        f = ctl.step(reading(ay=1.0))  # accelerating towards +y: velocity > 0
+    assert np.all(f < 0.0)
+    assert ctl.options['gain'] == 1000.0
+
+
+def test_map_cancels_the_mapped_rail():
+    m = RailMap(height=np.array([0.0, 500.0]), deviation=np.full((2, 4), 1e-3))
+    ctl = make_controller('map', car=KLK2, dt=DT, force_limit=300.0, rail_map=m)
+    assert np.allclose(ctl.step(reading()), -KLK2.k * 1e-3)
+
+
+@pytest.mark.parametrize(
+    ('kwargs', 'match'),
+    [
+        ({'force_limit': 0.0}, 'force_limit must be > 0'),
+        ({'force_limit': -5.0}, 'force_limit must be > 0'),
+        ({'force_limit': float('nan')}, 'force_limit must be > 0'),
+        ({'options': {'gap_weight': float('nan')}}, 'gap_weight must be finite'),
+        ({'options': {'force_weight': -1.0}}, 'force_weight must be finite and >= 0'),
+        ({'options': {'bogus': 1.0}}, 'unknown option'),
+        ({'options': {'gap_weight': 'x'}}, 'must be a number'),
+        ({'options': {'leak_hz': 0.0}}, 'no LQR|no Kalman|unstable'),
+        ({'options': {'speed': 0.0}}, 'speed and bandwidth_hz must be > 0'),
+        ({'car': 'KLK2'}, 'CarParameters car is needed'),
+    ],
+)
+def test_bad_input_is_one_line(kwargs, match):
+    kw = {'car': KLK2, 'dt': DT, 'force_limit': 300.0} | kwargs
+    with pytest.raises(ControllerError, match=match) as err:
+        make_controller('lqr', **kw)
+    assert '\n' not in str(err.value)
+
+
+def test_bad_names_and_missing_map():
+    with pytest.raises(ControllerError, match='unknown controller'):
+        make_controller('pid', car=KLK2, dt=DT, force_limit=300.0)
+    for name in ('map', 'lqr_map'):
+        with pytest.raises(ControllerError, match='needs a rail map'):
+            make_controller(name, car=KLK2, dt=DT, force_limit=300.0)
+    with pytest.raises(ControllerError, match='gain must be finite'):
+        make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0, options={'gain': float('nan')})
+
+
+def test_lqr_design_is_stable():
+    ctl = make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0)
+    assert 0.0 < ctl.spectral_radius < 1.0
