@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from hsehv_control.errors import ControllerError
 from hsehv_control.railmap import RailMap, integrate_twice
+
 from hsehv_sim.active import simulate_active
 from hsehv_sim.car import KLK2
 from hsehv_sim.motion import ConstantSpeed
@@ -24,10 +24,18 @@ def test_integrate_twice_recovers_a_motion_from_rest_to_rest():
 
 def test_map_from_a_measured_ride_tracks_the_rail():
     rail = GuideRailProfile(roughness_scale=0.1, seed=4, length=120.0)
-    ride = simulate_active(KLK2, rail=rail, motion=ConstantSpeed(speed=7.0, duration=8.0, start_height=KLK2.l2),
-                           controller=None)
-    m = RailMap.from_ride(dt=1e-3, height=ride.height, ay=ride.measured_ay, atheta=ride.measured_atheta,
-                          gap=ride.measured_gap, l1=KLK2.l1, l2=KLK2.l2)
+    ride = simulate_active(
+        KLK2, rail=rail, motion=ConstantSpeed(speed=7.0, duration=8.0, start_height=KLK2.l2), controller=None
+    )
+    m = RailMap.from_ride(
+        dt=1e-3,
+        height=ride.height,
+        ay=ride.measured_ay,
+        atheta=ride.measured_atheta,
+        gap=ride.measured_gap,
+        l1=KLK2.l1,
+        l2=KLK2.l2,
+    )
     est = np.array([m.at(h) for h in ride.height])
     # the map is the rail relative to the car's slow path: compare the parts above 0.5 Hz
     from scipy import signal
@@ -35,7 +43,7 @@ def test_map_from_a_measured_ride_tracks_the_rail():
     sos = signal.butter(2, 0.5, 'highpass', fs=1000.0, output='sos')
     err = signal.sosfiltfilt(sos, est - ride.u, axis=0)[1000:-1000]
     ref = signal.sosfiltfilt(sos, ride.u, axis=0)[1000:-1000]
-    assert np.sqrt(np.mean(err ** 2)) < 0.2 * np.sqrt(np.mean(ref ** 2))
+    assert np.sqrt(np.mean(err**2)) < 0.2 * np.sqrt(np.mean(ref**2))
 
 
 def test_files_round_trip(tmp_path):
@@ -44,7 +52,9 @@ def test_files_round_trip(tmp_path):
         back = RailMap.load(m.save(tmp_path / name))
         assert np.array_equal(back.height, m.height) and np.array_equal(back.deviation, m.deviation)
     assert np.allclose(m.at(0.5), 0.5 * (m.deviation[0] + m.deviation[1]))
-    lin = RailMap(height=np.array([0.0, 1.0, 2.0]), deviation=np.outer([0.0, 1.0, 2.0], [1e-4, 2e-4, 0.0, -1e-4]))
+    lin = RailMap(
+        height=np.array([0.0, 1.0, 2.0]), deviation=np.outer([0.0, 1.0, 2.0], [1e-4, 2e-4, 0.0, -1e-4])
+    )
     assert np.allclose(lin.rate(0.7, 3.0), 3.0 * np.array([1e-4, 2e-4, 0.0, -1e-4]))
     assert np.allclose(lin.at(5.0), lin.deviation[-1]) and np.all(lin.rate(5.0, 3.0) == 0.0)
 

@@ -88,13 +88,17 @@ def test_sensors_read_gap_and_noise():
     assert np.allclose(rd.gap, 5e-4 - shoe)
     assert (rd.ay, rd.atheta, rd.car_height, rd.car_speed) == (0.1, 0.2, 10.0, 7.0)
     noisy = GuideSensorModel(car=KLK2, dt=DT, seed=3)
-    reads = [noisy.read(state=np.zeros(4), accel=np.zeros(2), rail_u=np.zeros(4), car_height=0.0, car_speed=0.0)
-             for _ in range(20000)]
+    reads = [
+        noisy.read(state=np.zeros(4), accel=np.zeros(2), rail_u=np.zeros(4), car_height=0.0, car_speed=0.0)
+        for _ in range(20000)
+    ]
     assert np.std([r.ay for r in reads]) == pytest.approx(0.3e-3 * 9.80665, rel=0.03)
     assert np.std([r.atheta for r in reads]) == pytest.approx(1e-3, rel=0.03)
     assert np.std([r.gap for r in reads]) == pytest.approx(10e-6, rel=0.03)
     noisy.reset()
-    again = noisy.read(state=np.zeros(4), accel=np.zeros(2), rail_u=np.zeros(4), car_height=0.0, car_speed=0.0)
+    again = noisy.read(
+        state=np.zeros(4), accel=np.zeros(2), rail_u=np.zeros(4), car_height=0.0, car_speed=0.0
+    )
     assert again.ay == reads[0].ay  # the seed decides the noise
 
 
@@ -109,7 +113,9 @@ def test_passive_active_ride_is_the_passive_trip():
     trip = simulate_trip(KLK2, rail=rail, motion=motion, dt=DT)
     scale = np.max(np.abs(trip.response.state), axis=0)
     assert np.all(np.abs(res.state - trip.response.state) <= 1e-9 * scale)
-    assert np.allclose(res.acceleration, trip.response.acceleration, rtol=0, atol=1e-9 * np.max(np.abs(res.ay)))
+    assert np.allclose(
+        res.acceleration, trip.response.acceleration, rtol=0, atol=1e-9 * np.max(np.abs(res.ay))
+    )
     assert np.all(res.force == 0.0) and res.missing == 0
 
 
