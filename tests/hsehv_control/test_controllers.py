@@ -6,9 +6,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from hsehv_control.controllers import CONTROLLERS, ControllerError, make_controller
 from hsehv_control.railmap import RailMap
-
 from hsehv_sim.car import KLK2
 from hsehv_sim.sensors import SensorReading
 

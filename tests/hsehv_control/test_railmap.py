@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hsehv_control.errors import ControllerError
 from hsehv_control.railmap import RailMap, integrate_twice
-
 from hsehv_sim.active import simulate_active
 from hsehv_sim.car import KLK2
 from hsehv_sim.motion import ConstantSpeed

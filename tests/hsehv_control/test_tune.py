@@ -1,0 +1,74 @@
+"""Tuning: a pymoo front of ride quality against actuator force, constraints, refusals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from helpers import run_module
+from hsehv_control.errors import ControllerError
+from hsehv_control.evaluate import make_rail
+from hsehv_control.tune import tune_controller
+from hsehv_sim.car import KLK2
+
+
+def ride(**kw):
+    return {
+        'car': KLK2,
+        'rail': make_rail('guide_rail', seed=0, travel=25.0),
+        'speed': 7.0,
+        'travel': 25.0,
+        'force_limit': 300.0,
+    } | kw
+
+
+@pytest.mark.slow
+def test_tune_skyhook_front():
+    res = tune_controller(controller='skyhook', ride=ride(), pop_size=4, generations=2, seed=1)
+    assert res.variables == ['gain']
+    assert len(res.F) >= 1 and res.evaluations == 8
+    assert np.all(np.diff(res.F[:, 0]) >= 0) and np.all(np.diff(res.F[:, 1]) <= 0)  # a front
+    assert np.all(res.F[:, 1] <= 0.99 * 300.0)
+    assert np.all(res.F[:, 0] < res.passive)
+    assert set(res.chosen_design) == {'gain'}
+
+
+def test_tune_refusals():
+    with pytest.raises(ControllerError, match='nothing to tune'):
+        tune_controller(controller='none', ride=ride())
+    with pytest.raises(ControllerError, match='bounds of gain'):
+        tune_controller(controller='skyhook', ride=ride(), variables={'gain': (5.0, 1.0)})
+    with pytest.raises(ControllerError, match='objective'):
+        tune_controller(controller='skyhook', ride=ride(), objective='rms')
+    with pytest.raises(ControllerError, match='force_limit must be > 0'):
+        tune_controller(controller='skyhook', ride=ride(force_limit=0.0))
+
+
+def test_tune_saturating_force_limit_is_infeasible():
+    # 0.5 N: every design reaches the limit
+    with pytest.raises(ControllerError, match='no feasible design'):
+        tune_controller(controller='skyhook', ride=ride(force_limit=0.5), pop_size=2, generations=1)
+
+
+@pytest.mark.slow
+def test_tune_command_line_json():
+    done = run_module(
+        'hsehv_control',
+        'tune',
+        '--controller',
+        'skyhook',
+        '--travel',
+        '25',
+        '--pop-size',
+        '3',
+        '--generations',
+        '1',
+        '--json',
+    )
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout)
+    assert out['controller'] == 'skyhook' and out['front'] and 'gain' in out['chosen']
+    bad = run_module('hsehv_control', 'tune', '--controller', 'skyhook', '--var', 'gain=3')
+    assert bad.returncode == 2 and 'NAME=LOW:HIGH' in bad.stderr
