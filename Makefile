@@ -24,7 +24,7 @@ docs:
 	  && PYTHONPATH="src/hsehv_sim:$${PYTHONPATH:-}" python -m hsehv_sim reproduce -o docs/reproduction.md
 
 bench: setup
-	@. scripts/env.sh && python bench/sim.py --quick && python bench/analyse.py --quick && python bench/opt.py --quick
+	@. scripts/env.sh && python bench/sim.py --quick && python bench/analyse.py --quick && python bench/opt.py --quick && python bench/control.py --quick
 
 reproduce: setup
 	@. scripts/env.sh && python -m hsehv_sim reproduce -o docs/reproduction.md

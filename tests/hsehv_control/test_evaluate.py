@@ -112,3 +112,19 @@ def test_map_controller_builds_its_map_from_an_earlier_measured_ride(tmp_path):
     assert ev.rail_map is not None and 'earlier passive ride' in ev.notes[0]
     assert ev.a95_reduction > 0.5
     assert np.max(ev.active.force_peak) <= 300.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('controller', ['lqr', 'lqr_map'])
+def test_issue_bar_on_a_plant_it_has_never_seen(controller):
+    """Designed on the nominal KLK2, riding m +10 %, k -20 %, c +30 % with noisy sensors and the default
+    actuator: A95 -70 % and max pk-pk -60 % at least, every force within 300 N, every sample answered."""
+    plant = type(KLK2)(**(KLK2.as_dict() | {'m': 1.1 * KLK2.m, 'k': 0.8 * KLK2.k, 'c': 1.3 * KLK2.c}))
+    rail = make_rail('guide_rail', seed=5, travel=80.0)
+    ev = evaluate(
+        car=KLK2, plant=plant, controller=controller, rail=rail, speed=7.0, travel=80.0, sensor_seed=5
+    )
+    assert ev.a95_reduction >= 0.70
+    assert ev.pkpk_reduction >= 0.60
+    assert np.max(ev.active.force_peak) <= 300.0 and ev.active.command_peak <= 300.0
+    assert ev.active_ride.missing == 0
