@@ -41,7 +41,8 @@ RIDE_CASE_RAIL = {
     'section_offset': 1.0e-3,
 }
 """The ride case's guide rail (src/hsehv_bringup/config/study.yaml ``ride``): FRA class 6 alignment
-PSD x 0.1, joints every 5 m with 0.1 mm rms steps, the section from 100 m set 1 mm off line."""
+PSD x 0.1, joints every 5 m with 0.1 mm rms steps, the section from 100 m set 1 mm off line (for a
+ride shorter than 200 m: the section from the joint nearest mid-travel)."""
 DEFAULT_SETTLE_S = 1.0
 """Start of the figures' window after the start of the ride [s]."""
 MAP_SEED_OFFSET = 1000
@@ -60,7 +61,11 @@ def make_rail(kind: str, *, seed: int, travel: float) -> RailProfile:
     """The rail ``kind`` (:data:`RAILS`) for a ride over ``travel`` metres, seeded by ``seed``."""
     if kind == 'guide_rail':
         c = RIDE_CASE_RAIL
-        sections = (c['offset_section'],) if c['offset_section'] < travel else ()
+        # the ride case's section from 100 m; a shorter ride gets it at the joint nearest mid-travel
+        at = c['offset_section']
+        if at > 0.5 * travel:
+            at = c['joint_spacing'] * max(1, round(0.5 * travel / c['joint_spacing']))
+        sections = (at,) if at < travel else ()
         return GuideRailProfile(
             roughness_scale=c['roughness_scale'],
             joint_rms=c['joint_rms'],
