@@ -95,3 +95,21 @@ def test_bad_names_and_missing_map():
 def test_lqr_design_is_stable():
     ctl = make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0)
     assert 0.0 < ctl.spectral_radius < 1.0
+
+
+@pytest.mark.parametrize('name', CONTROLLERS)
+def test_a_bad_sample_does_not_poison_the_controller(name):
+    ctl = make_controller(name, car=KLK2, dt=DT, force_limit=300.0, rail_map=FLAT_MAP)
+    for _ in range(20):
+        ctl.step(reading(ay=0.01, gap=(1e-4,) * 4))
+    bad = SensorReading(
+        dt=DT,
+        car_height=float('nan'),
+        car_speed=7.0,
+        ay=float('nan'),
+        atheta=0.0,
+        gap=np.array([np.nan, 0.0, 0.0, 0.0]),
+    )
+    assert np.all(np.isfinite(ctl.step(bad)))
+    f = ctl.step(reading(ay=0.01, gap=(1e-4,) * 4))
+    assert np.all(np.isfinite(f)) and np.max(np.abs(f)) <= 300.0

@@ -134,19 +134,6 @@ class Skyhook(Controller):
     """``gain``: skyhook damping per shoe [N s/m] (negative: 0.7 of critical on the car's
     translation, sqrt(k m) 0.7); ``highpass_hz``: corner of the leaky integration [Hz]."""
 
-    def __init__(self, **kw) -> None:
-        opts = dict(kw.get('options') or {})
-        if 'gain' in opts:
-            g = opts['gain']
-            try:
-                bad = not math.isfinite(float(g)) or float(g) < 0.0
-            except (TypeError, ValueError):
-                bad = True
-            if bad:
-                msg = f'skyhook: option gain must be finite and >= 0, got {g!r}'
-                raise ControllerError(msg)
-        super().__init__(**kw)
-
     def design(self) -> None:
         car = self.car
         gain = self.options['gain']
@@ -160,7 +147,10 @@ class Skyhook(Controller):
         self.vel = np.zeros(2)
 
     def step(self, reading: SensorReading) -> np.ndarray:
-        self.vel = self.leak * self.vel + self.dt * np.array([reading.ay, reading.atheta])
+        acc = np.array([reading.ay, reading.atheta], dtype=float)
+        if not np.all(np.isfinite(acc)):  # a bad sample: coast on the estimate
+            acc = np.zeros(2)
+        self.vel = self.leak * self.vel + self.dt * acc
         v_shoe = self.vel[0] - self.offsets * self.vel[1]
         return self.clip(-self.gain * v_shoe)
 
@@ -189,7 +179,8 @@ class MapFeedforward(Controller):
         return -self.options['map_gain'] * (self.car.k * u + self.car.c * v)
 
     def step(self, reading: SensorReading) -> np.ndarray:
-        return self.clip(self.feedforward(reading))
+        f = self.feedforward(reading)
+        return self.clip(f) if np.all(np.isfinite(f)) else np.zeros(4)
 
 
 class LQG(Controller):
@@ -365,6 +356,10 @@ class LQG(Controller):
             gap = gap - self.rail_map.at(reading.car_height)
             ff = MapFeedforward.feedforward(self, reading)
         meas = np.concatenate([[reading.ay, reading.atheta], gap])
+        if not np.all(np.isfinite(meas)) or not np.all(np.isfinite(ff)):
+            # a bad sample (a sensor or the drive out): predict without it, no feedforward
+            meas = self.cm @ self.x + self.dm @ self.f_prev
+            ff = np.zeros(4)
         if not self.started:
             # first sample: start the estimate from the gaps (rail at the shoes, car centred)
             self.x[4:8] = gap
