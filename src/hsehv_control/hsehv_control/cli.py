@@ -14,6 +14,7 @@ import json
 import sys
 from dataclasses import replace
 
+from hsehv_analysis import MG
 from hsehv_analysis.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, positive
 from hsehv_analysis.report import jsonable
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
@@ -25,8 +26,6 @@ from .controllers import CONTROLLERS
 from .errors import ControllerError
 from .evaluate import DEFAULT_SETTLE_S, RAILS, evaluate, make_rail, write_trace
 from .railmap import RailMap
-
-MG = 9.80665e-3
 
 
 def _option(text: str) -> tuple[str, float]:

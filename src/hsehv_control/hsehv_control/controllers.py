@@ -29,10 +29,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hsehv_analysis import MG
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S
 from hsehv_sim.car import KLK2_RATED_SPEED, CarParameters
 from hsehv_sim.rail import FRA_CLASS6_ALIGNMENT, FRA_CLASS6_CUTOFF, FRA_K_FACTOR
-from hsehv_sim.ride import G
 from hsehv_sim.sensors import (
     DEFAULT_ATHETA_NOISE,
     DEFAULT_AY_NOISE,
@@ -49,8 +49,6 @@ __all__ = ['CONTROLLERS', 'Controller', 'ControllerError', 'SensorReading', 'mak
 
 CONTROLLERS = ('none', 'skyhook', 'lqr', 'map', 'lqr_map')
 """Controller names, in order of the figures."""
-MG = 1.0e-3 * G
-"""One milli-g [m/s^2]."""
 
 
 class Controller:

@@ -287,9 +287,10 @@ def add_tune_parser(sub) -> None:
 
 def run_tune(args) -> int:
     """The ``tune`` subcommand."""
+    from hsehv_analysis import MG
     from hsehv_analysis.report import jsonable
 
-    from .cli import MG, ride_kwargs
+    from .cli import ride_kwargs
 
     ride = ride_kwargs(args)
     res = tune_controller(
