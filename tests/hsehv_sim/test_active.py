@@ -131,3 +131,17 @@ def test_missing_and_nonfinite_commands_hold_zero():
 def test_stepper_refuses_mismatched_periods():
     with pytest.raises(InvalidParameterError, match='samples every'):
         ActiveRide(KLK2, dt=DT, actuator=ActuatorModel(dt=2 * DT))
+
+
+def test_stepper_by_hand_reports_the_applied_force():
+    ride = ActiveRide(KLK2, dt=DT, actuator=ActuatorModel(dt=DT, delay_s=0.0))
+    zero = np.zeros(4)
+    reading = ride.start(u=zero, v=zero, height=0.0, speed=7.0)
+    assert np.all(ride.force == 0.0) and reading.car_speed == 7.0
+    for _ in range(5):
+        reading = ride.advance(np.full(4, 100.0), u=zero, v=zero, height=0.0, speed=7.0)
+    res = ride.result()
+    assert np.array_equal(ride.force, res.force[-1]) and ride.force[0] > 0.0
+    assert reading.ay > 0.0  # pushed towards +y, read with the force that acted
+    with pytest.raises(RuntimeError, match='before start'):
+        ActiveRide(KLK2, dt=DT).advance(zero, u=zero, v=zero, height=0.0, speed=7.0)

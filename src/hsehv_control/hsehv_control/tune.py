@@ -111,6 +111,7 @@ class ControllerProblem(Problem):
         self.effort = effort
         self.evaluations = 0
         self.passive_cache: dict = {}
+        self.map_cache: dict = {}
         lo = np.log10([bounds[n][0] for n in self.names])
         hi = np.log10([bounds[n][1] for n in self.names])
         super().__init__(n_var=len(self.names), n_obj=2, n_ieq_constr=2, xl=lo, xu=hi, vtype=float)
@@ -131,10 +132,13 @@ class ControllerProblem(Problem):
         key = tuple(sorted(shoe.items()))
         self.evaluations += 1
         try:
-            ev = evaluate(controller=self.controller, options=opts, passive=self.passive_cache.get(key), **kw)
+            ev = evaluate(controller=self.controller, options=opts, passive=self.passive_cache.get(key),
+                          rail_map=self.map_cache.get(key), **kw)
         except ControllerError:
             return np.array([1.0e3, 1.0e6]), np.array([1.0, 1.0])
         self.passive_cache[key] = ev.passive_ride
+        if ev.rail_map is not None:
+            self.map_cache[key] = ev.rail_map
         ride = ev.active.a95 if self.objective == 'a95' else ev.active.max_pkpk
         force = float(np.max(ev.active.force_peak if self.effort == 'peak' else ev.active.force_rms))
         peak = float(np.max(ev.active.force_peak))

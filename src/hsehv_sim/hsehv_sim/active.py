@@ -172,6 +172,11 @@ class ActiveRide:
         self.f = f
         return self._read()
 
+    @property
+    def force(self) -> np.ndarray:
+        """The force [N] (4,) that acted on the car over the last step (zero before the first)."""
+        return self.f.copy()
+
     def finish(self, command) -> None:
         """Apply the answer to the last reading (its row's force); the run is complete."""
         if not self.started:
