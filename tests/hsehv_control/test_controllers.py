@@ -40,7 +40,7 @@ def test_passive_is_zero():
 def test_designed_from_the_car_it_is_given():
     a = make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0)
     b = make_controller('lqr', car=replace(KLK2, k=2.0e5), dt=DT, force_limit=300.0)
-    assert not np.allclose(a.gain_x, b.gain_x)
+    assert not np.allclose(a.gain, b.gain)
     sa = make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0)
     sb = make_controller('skyhook', car=replace(KLK2, m=3000.0), dt=DT, force_limit=300.0)
     assert sb.options['gain'] > sa.options['gain']

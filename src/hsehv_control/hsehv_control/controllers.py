@@ -172,8 +172,7 @@ class MapFeedforward(Controller):
 
     def feedforward(self, reading: SensorReading) -> np.ndarray:
         h = reading.car_height + reading.car_speed * self.options['preview_s']
-        u = self.rail_map.at(h)
-        v = self.rail_map.rate(h, reading.car_speed)
+        u, v = self.rail_map.at_rate(h, reading.car_speed)
         return -self.options['map_gain'] * (self.car.k * u + self.car.c * v)
 
     def step(self, reading: SensorReading) -> np.ndarray:
@@ -331,52 +330,48 @@ class LQG(Controller):
             )
             raise ControllerError(msg)
         self.spectral_radius = max(rho_c, rho_e)
-        self.phi, self.gam, self.cm, self.dm, self.kal = phi, gam, cm, dm, kal
-        self.gain_x = gain[:, :n]
-        self.gain_f = gain[:, n : n + 4]
-        self.gain_d = gain[:, n + 4 :]
+        self.cm, self.dm, self.kal = cm, dm, kal
+        # the whole controller on the augmented state X = [x, f_prev, delay line]: measurement
+        # update X += K_aug (meas - H_aug X), command -gain X, prediction X = aa X + ba c
+        self.h_aug = np.zeros((6, na))
+        self.h_aug[:, :n] = cm
+        self.h_aug[:, n : n + 4] = dm
+        self.k_aug = np.zeros((na, 6))
+        self.k_aug[:n, :] = kal
+        self.gain = gain
+        self.aa, self.ba = aa, ba
         self.delay = d
-        self.pole = pole
         self.n = n
+        self.na = na
         if self.uses_map:
             MapFeedforward.design(self)
 
     def reset(self) -> None:
-        self.x = np.zeros(self.n)  # prediction x[n | n-1]
-        self.f_prev = np.zeros(4)
-        self.line = np.zeros(4 * self.delay)  # c[n-1], ..., c[n-d]
+        self.x = np.zeros(self.na)  # prediction X[n | n-1]
         self.started = False
 
     def step(self, reading: SensorReading) -> np.ndarray:
         gap = np.asarray(reading.gap, dtype=float)
-        ff = np.zeros(4)
+        ff = None
         if self.uses_map:
             gap = gap - self.rail_map.at(reading.car_height)
             ff = MapFeedforward.feedforward(self, reading)
-        meas = np.concatenate([[reading.ay, reading.atheta], gap])
-        if not np.all(np.isfinite(meas)) or not np.all(np.isfinite(ff)):
+        meas = np.array([reading.ay, reading.atheta, gap[0], gap[1], gap[2], gap[3]])
+        if not math.isfinite(float(meas @ meas)) or (ff is not None and not math.isfinite(float(ff @ ff))):
             # a bad sample (a sensor or the drive out): predict without it, no feedforward
-            meas = self.cm @ self.x + self.dm @ self.f_prev
-            ff = np.zeros(4)
+            meas = self.h_aug @ self.x
+            ff = None if ff is None else np.zeros(4)
         if not self.started:
             # first sample: start the estimate from the gaps (rail at the shoes, car centred)
             self.x[4:8] = gap
             self.started = True
-        innov = meas - self.cm @ self.x - self.dm @ self.f_prev
-        xf = self.x + self.kal @ innov
-        fb = -(self.gain_x @ xf + self.gain_f @ self.f_prev + self.gain_d @ self.line)
-        cmd = self.clip(fb + ff)
-        c_model = self.clip(fb) if self.uses_map else cmd
-        # what the actuator will do with the feedback part (the model's input)
-        if self.delay:
-            c_in = self.line[4 * (self.delay - 1) :]
-            self.line = np.concatenate([c_model, self.line[:-4]])
-        else:
-            c_in = c_model
-        f_now = self.pole * self.f_prev + (1.0 - self.pole) * c_in
-        self.x = self.phi @ xf + self.gam @ f_now
-        self.f_prev = f_now
-        return cmd
+        xf = self.x + self.k_aug @ (meas - self.h_aug @ self.x)
+        fb = -(self.gain @ xf)
+        # the model's input is the feedback part, clipped (the feedforward cancels the mapped rail,
+        # which is not in the model)
+        fb_clipped = self.clip(fb)
+        self.x = self.aa @ xf + self.ba @ fb_clipped
+        return fb_clipped if ff is None else self.clip(fb + ff)
 
 
 class LQGMap(LQG):

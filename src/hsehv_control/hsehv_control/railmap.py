@@ -15,6 +15,7 @@ JSON ``{"height_m": [...], "deviation_m": [[u0, u1, u2, u3], ...]}``.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
@@ -59,22 +60,31 @@ class RailMap:
         object.__setattr__(self, 'height', h)
         object.__setattr__(self, 'deviation', d)
         object.__setattr__(self, '_slope', np.gradient(d, h, axis=0))
+        object.__setattr__(self, '_heights', h.tolist())  # bisect on a list: a fast per-sample lookup
+
+    def _where(self, height: float) -> tuple[int, float]:
+        h = self._heights
+        i = min(max(bisect.bisect_left(h, height) - 1, 0), len(h) - 2)
+        return i, min(max((height - h[i]) / (h[i + 1] - h[i]), 0.0), 1.0)
 
     def at(self, height: float) -> np.ndarray:
         """Deviation at shoes 1-4 [m] for the car at ``height`` [m] (linear between map heights, the
         end values beyond them)."""
-        h = self.height
-        i = int(np.clip(np.searchsorted(h, height) - 1, 0, h.size - 2))
-        w = min(max((height - h[i]) / (h[i + 1] - h[i]), 0.0), 1.0)
+        i, w = self._where(height)
         return (1.0 - w) * self.deviation[i] + w * self.deviation[i + 1]
 
     def rate(self, height: float, speed: float) -> np.ndarray:
-        """Rate of the deviation at shoes 1-4 [m/s] for the car at ``height`` moving at ``speed``."""
-        h = self.height
-        i = int(np.clip(np.searchsorted(h, height) - 1, 0, h.size - 2))
-        w = min(max((height - h[i]) / (h[i + 1] - h[i]), 0.0), 1.0)
-        inside = h[0] <= height <= h[-1]
-        return ((1.0 - w) * self._slope[i] + w * self._slope[i + 1]) * speed * inside
+        """Rate of the deviation at shoes 1-4 [m/s] for the car at ``height`` moving at ``speed``
+        (0 beyond the map)."""
+        return self.at_rate(height, speed)[1]
+
+    def at_rate(self, height: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """(:meth:`at`, :meth:`rate`) with one lookup."""
+        i, w = self._where(height)
+        d, s = self.deviation, self._slope
+        inside = self._heights[0] <= height <= self._heights[-1]
+        rate = ((1.0 - w) * s[i] + w * s[i + 1]) * (speed if inside else 0.0)
+        return (1.0 - w) * d[i] + w * d[i + 1], rate
 
     @property
     def covers(self) -> tuple[float, float]:
