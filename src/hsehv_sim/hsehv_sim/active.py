@@ -117,8 +117,9 @@ class ActiveRide:
         self.p0 = fm @ hr / self.dt - fm @ self.load + hr
         self.p1 = -fm @ hr / self.dt - hr
         self.pf = -fm @ sys_.rf
-        self.h2 = sys_.h[2:, :]
-        self.rf2 = sys_.rf[2:, :]
+        # accelerations [y'', theta''] = acc @ [z, w, f]; next state = step @ [z, w0, w1, f]
+        self.acc = np.hstack([sys_.h[2:, :], self.load[2:, :], sys_.rf[2:, :]])
+        self.step_matrix = np.hstack([self.t_matrix, self.p0, self.p1, self.pf])
 
     def start(self, *, u: np.ndarray, v: np.ndarray, height: float, speed: float) -> SensorReading:
         """Begin a run at rest or equilibrium under the rail deviation u [m] and rate v [m/s] of shoes 1-4."""
@@ -127,7 +128,7 @@ class ActiveRide:
         self.rows: list[tuple] = []
         self.missing = 0
         self._sample(u, v, height, speed)
-        self.z = -self.h_inv @ self.r if self.initial == 'equilibrium' else np.zeros(4)
+        self.z = -self.h_inv @ (self.load @ self.w) if self.initial == 'equilibrium' else np.zeros(4)
         self.f = np.zeros(4)
         self.started = True
         return self._read()
@@ -140,10 +141,9 @@ class ActiveRide:
         self.v = self.w[4:]
         self.height = float(height)
         self.speed = float(speed)
-        self.r = self.load @ self.w
 
     def _read(self) -> SensorReading:
-        accel = self.h2 @ self.z + self.r[2:] + self.rf2 @ self.f
+        accel = self.acc @ np.concatenate([self.z, self.w, self.f])
         self.reading = self.sensors.read(
             state=self.z, accel=accel, rail_u=self.u, car_height=self.height, car_speed=self.speed
         )
@@ -155,7 +155,7 @@ class ActiveRide:
             self.missing += 1
             cmd = np.zeros(4)
         f = self.actuator.push(cmd)
-        accel = self.h2 @ self.z + self.r[2:] + self.rf2 @ f
+        accel = self.acc @ np.concatenate([self.z, self.w, f])
         rd = self.reading
         self.rows.append((self.height, self.speed, self.w, f, cmd, self.z, accel, rd.ay, rd.atheta, rd.gap))
         return f
@@ -168,7 +168,7 @@ class ActiveRide:
         f = self._apply(command)
         w0 = self.w
         self._sample(u, v, height, speed)
-        self.z = self.t_matrix @ self.z + self.p0 @ w0 + self.p1 @ self.w + self.pf @ f
+        self.z = self.step_matrix @ np.concatenate([self.z, w0, self.w, f])
         self.f = f
         return self._read()
 
