@@ -96,6 +96,7 @@ def test_passive_trace_has_zero_forces(tmp_path):
         (['--m', '-5'], 'm must be > 0'),
         (['--travel', '1'], 'too short'),
         (['--rail-map', '/nonexistent/map.csv', '--controller', 'map'], 'cannot read rail map'),
+        (['--trace', '/nonexistent/dir/trace.csv'], '--trace /nonexistent/dir/trace.csv: cannot write'),
     ],
 )
 def test_bad_input_exit_2_one_line(args, match):

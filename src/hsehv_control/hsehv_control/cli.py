@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 from hsehv_analysis import MG
 from hsehv_analysis.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, positive
@@ -192,7 +194,20 @@ def evaluation_dict(ev, kw: dict) -> dict:
     }
 
 
+def _check_writable(option: str, path: str | None) -> None:
+    """ControllerError unless a file can be written at ``path`` (checked before any ride)."""
+    if not path:
+        return
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path('.')
+    if p.is_dir() or not parent.is_dir() or not os.access(parent, os.W_OK):
+        msg = f'{option} {p}: cannot write a file there'
+        raise ControllerError(msg)
+
+
 def _evaluate(args) -> int:
+    _check_writable('--trace', args.trace)
+    _check_writable('--save-map', args.save_map)
     kw = ride_kwargs(args)
     rail_map = RailMap.load(args.rail_map) if args.rail_map else None
     ev = evaluate(controller=args.controller, options=dict(args.option), rail_map=rail_map, **kw)
