@@ -9,7 +9,7 @@ import pytest
 
 from helpers import run_module
 from hsehv_control.errors import ControllerError
-from hsehv_control.evaluate import make_rail
+from hsehv_control.evaluate import evaluate, make_rail
 from hsehv_control.tune import tune_controller
 from hsehv_sim.car import KLK2
 
@@ -72,3 +72,12 @@ def test_tune_command_line_json():
     assert out['controller'] == 'skyhook' and out['front'] and 'gain' in out['chosen']
     bad = run_module('hsehv_control', 'tune', '--controller', 'skyhook', '--var', 'gain=3')
     assert bad.returncode == 2 and 'NAME=LOW:HIGH' in bad.stderr
+
+
+@pytest.mark.slow
+def test_tune_shoes_reports_the_given_cars_passive():
+    res = tune_controller(
+        controller='skyhook', ride=ride(), tune_shoes=True, pop_size=2, generations=1, seed=2
+    )
+    assert res.variables == ['gain', 'k', 'c'] and res.notes
+    assert res.passive == evaluate(controller='none', **ride()).passive.a95

@@ -27,7 +27,7 @@ from hsehv_opt.indicators import nondominated_2d
 from hsehv_opt.selection import select
 
 from .errors import ControllerError
-from .evaluate import evaluate
+from .evaluate import DEFAULT_SETTLE_S, evaluate, ride_figures
 
 DEFAULT_VARIABLES = {
     'skyhook': {'gain': (1.0e3, 3.0e4)},
@@ -59,7 +59,7 @@ class TuneResult:
     objective: str
     effort: str
     passive: float
-    """The passive ride's ride objective [m/s^2]."""
+    """The ride objective of the passive car as given [m/s^2]."""
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -223,13 +223,14 @@ def tune_controller(
     front = nondominated_2d(F)
     F, X = F[front], X[front]
     chosen = select(F, weight).index if len(F) > 1 else 0
-    passive_ride = next(iter(problem.passive_cache.values()), None)
-    passive = float('nan')
-    if passive_ride is not None:
-        from .evaluate import ride_figures
-
-        pf = ride_figures(passive_ride, settle_s=ride.get('settle_s', 1.0))
-        passive = pf.a95 if objective == 'a95' else pf.max_pkpk
+    # the passive figure of the car as given (with tuned shoes every member has its own passive)
+    passive_ride = problem.passive_cache.get(())
+    if passive_ride is None:
+        passive_ride = evaluate(controller='none', **ride).passive_ride
+    pf = ride_figures(passive_ride, settle_s=ride.get('settle_s', DEFAULT_SETTLE_S))
+    passive = pf.a95 if objective == 'a95' else pf.max_pkpk
+    if tune_shoes:
+        notes.append('passive: the car as given; each member rides its own shoes, passive and active')
     Xn = 10.0**X
     return TuneResult(
         controller=controller,
@@ -320,4 +321,6 @@ def run_tune(args) -> int:
         mark = '*' if i == res.chosen else ' '
         vals = ' '.join(f'{n}={v:.4g}' for n, v in zip(res.variables, x))
         print(f' {mark} {args.objective} {f[0] / MG:8.3f} mg  {args.effort} force {f[1]:7.1f} N  {vals}')
+    for note in res.notes:
+        print(f'note: {note}')
     return 0
