@@ -16,7 +16,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, positive
+from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, key_value, non_negative, positive
 from hsehv_core.jsonable import jsonable
 from hsehv_core.units import MG
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
@@ -28,22 +28,6 @@ from .controllers import CONTROLLERS
 from .errors import ControllerError
 from .evaluate import DEFAULT_SETTLE_S, RAILS, evaluate, make_rail, write_trace
 from .railmap import RailMap
-
-
-def _option(text: str) -> tuple[str, float]:
-    key, sep, value = text.partition('=')
-    if not sep or not key:
-        msg = f'expected KEY=VALUE, got {text[:40]!r}'
-        raise argparse.ArgumentTypeError(msg)
-    return key.strip(), finite(value)
-
-
-def _nonneg(text: str) -> float:
-    value = finite(text)
-    if value < 0:
-        msg = f'must be >= 0, got {text[:40]!r}'
-        raise argparse.ArgumentTypeError(msg)
-    return value
 
 
 def add_ride_arguments(p: argparse.ArgumentParser) -> None:
@@ -67,7 +51,7 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
     ride.add_argument('--dt', type=positive, default=1.0e-3, help='loop period [s] (default %(default)g)')
     ride.add_argument(
         '--settle',
-        type=_nonneg,
+        type=non_negative,
         default=DEFAULT_SETTLE_S,
         help='figures start this long after the start [s] (default %(default)g)',
     )
@@ -81,7 +65,7 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
     )
     act.add_argument(
         '--actuator-delay',
-        type=_nonneg,
+        type=non_negative,
         default=DEFAULT_DELAY_S,
         metavar='S',
         help='[s] (default %(default)g)',
@@ -93,9 +77,9 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
         metavar='HZ',
         help='[Hz] (default %(default)g)',
     )
-    act.add_argument('--ay-noise', type=_nonneg, default=DEFAULT_AY_NOISE, help='[m/s^2 rms]')
-    act.add_argument('--atheta-noise', type=_nonneg, default=DEFAULT_ATHETA_NOISE, help='[rad/s^2 rms]')
-    act.add_argument('--gap-noise', type=_nonneg, default=DEFAULT_GAP_NOISE, help='[m rms]')
+    act.add_argument('--ay-noise', type=non_negative, default=DEFAULT_AY_NOISE, help='[m/s^2 rms]')
+    act.add_argument('--atheta-noise', type=non_negative, default=DEFAULT_ATHETA_NOISE, help='[rad/s^2 rms]')
+    act.add_argument('--gap-noise', type=non_negative, default=DEFAULT_GAP_NOISE, help='[m rms]')
     act.add_argument('--sensor-seed', type=int, default=0, metavar='N')
 
 
@@ -142,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument('--controller', choices=CONTROLLERS, default='lqr')
     ev.add_argument(
         '--option',
-        type=_option,
+        type=key_value,
         action='append',
         default=[],
         metavar='KEY=VALUE',

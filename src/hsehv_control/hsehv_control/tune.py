@@ -14,7 +14,6 @@ design the min-max weighted choice of hsehv_opt.selection (lambda on the ride ob
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from collections.abc import Mapping
@@ -246,20 +245,13 @@ def tune_controller(
     )
 
 
-def _bounds(text: str) -> tuple[str, tuple[float, float]]:
-    from hsehv_core.cliargs import finite
-
-    name, sep, rng = text.partition('=')
-    lo, sep2, hi = rng.partition(':')
-    if not (sep and sep2 and name):
-        msg = f'expected NAME=LOW:HIGH, got {text[:40]!r}'
-        raise argparse.ArgumentTypeError(msg)
-    return name.strip(), (finite(lo), finite(hi))
 
 
 def add_tune_parser(sub) -> None:
     """The ``tune`` subcommand."""
-    from .cli import _option, add_ride_arguments
+    from hsehv_core.cliargs import key_range, key_value
+
+    from .cli import add_ride_arguments
 
     tp = sub.add_parser('tune', help='NSGA-II over the controller options: ride quality against force')
     add_ride_arguments(tp)
@@ -267,7 +259,7 @@ def add_tune_parser(sub) -> None:
     tp.add_argument('--controller', choices=tuple(DEFAULT_VARIABLES), default='lqr')
     tp.add_argument(
         '--var',
-        type=_bounds,
+        type=key_range,
         action='append',
         default=[],
         metavar='NAME=LOW:HIGH',
@@ -275,7 +267,7 @@ def add_tune_parser(sub) -> None:
     )
     tp.add_argument(
         '--option',
-        type=_option,
+        type=key_value,
         action='append',
         default=[],
         metavar='KEY=VALUE',

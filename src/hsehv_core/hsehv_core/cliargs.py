@@ -42,6 +42,34 @@ def positive(text: str) -> float:
     return value
 
 
+def non_negative(text: str) -> float:
+    """argparse type: a finite float at or above 0."""
+    value = finite(text)
+    if value < 0:
+        msg = f'must be >= 0, got {text[:40]!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return value
+
+
+def key_value(text: str) -> tuple[str, float]:
+    """argparse type: ``KEY=VALUE`` with a finite VALUE, as ``(key, value)``."""
+    key, sep, value = text.partition('=')
+    if not sep or not key:
+        msg = f'expected KEY=VALUE, got {text[:40]!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return key.strip(), finite(value)
+
+
+def key_range(text: str) -> tuple[str, tuple[float, float]]:
+    """argparse type: ``NAME=LOW:HIGH`` with finite bounds, as ``(name, (low, high))``."""
+    name, sep, rng = text.partition('=')
+    lo, sep2, hi = rng.partition(':')
+    if not (sep and sep2 and name):
+        msg = f'expected NAME=LOW:HIGH, got {text[:40]!r}'
+        raise argparse.ArgumentTypeError(msg)
+    return name.strip(), (finite(lo), finite(hi))
+
+
 def add_cluster_arguments(p: argparse.ArgumentParser) -> None:
     """``--workers N`` (a local cluster on 127.0.0.1) or ``--scheduler ADDRESS`` (an existing one)."""
     where = p.add_mutually_exclusive_group()
