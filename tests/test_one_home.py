@@ -136,6 +136,30 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         _code_matches(r"'hsehv\.\w+/\d+'"),
         {CORE + 'schema.py'},
     ),
+    (
+        'the car with active guides',
+        'class ActiveRide',
+        _defined('ActiveRide'),
+        {'hsehv_sim/hsehv_sim/active.py'},
+    ),
+    (
+        'actuator and active-guide sensor models',
+        'class ActuatorModel / GuideSensorModel / SensorReading',
+        _defined('ActuatorModel') | _defined('GuideSensorModel') | _defined('SensorReading'),
+        {'hsehv_sim/hsehv_sim/actuator.py', 'hsehv_sim/hsehv_sim/sensors.py'},
+    ),
+    (
+        'guide controllers, the rail map',
+        'def make_controller / class RailMap',
+        _defined('make_controller') | _defined('RailMap'),
+        {'hsehv_control/hsehv_control/controllers.py', 'hsehv_control/hsehv_control/railmap.py'},
+    ),
+    (
+        "a controller's ride figures",
+        'def evaluate (hsehv_control)',
+        {r for r in _defined('evaluate') if r.startswith('hsehv_control/')},
+        {'hsehv_control/hsehv_control/evaluate.py'},
+    ),
     ('stamps', 'def from_ns', _defined('from_ns'), {'hsehv_ros/hsehv_ros/stamps.py'}),
     (
         'QoS',
