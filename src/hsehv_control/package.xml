@@ -7,6 +7,9 @@
   <maintainer email="maintainers@hsehv.org">hsehv maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>hsehv_ros</exec_depend>
+  <exec_depend>hsehv_msgs</exec_depend>
   <exec_depend>hsehv_sim</exec_depend>
   <exec_depend>hsehv_analysis</exec_depend>
   <exec_depend>hsehv_opt</exec_depend>

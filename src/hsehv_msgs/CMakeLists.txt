@@ -10,6 +10,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/AxisVibration.msg"
   "msg/CarState.msg"
   "msg/Design.msg"
+  "msg/GuideForce.msg"
+  "msg/GuideSensors.msg"
   "msg/OptimiseProgress.msg"
   "msg/RideDiagnostics.msg"
   "msg/RideQuality.msg"

@@ -15,6 +15,7 @@ every trip at rest), and a trip first seen at a sample other than its first is r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import struct
 from collections import deque
@@ -51,6 +52,8 @@ MAX_DT_ERROR = 1e-3
 class _CarStateLayout:
     size: int
     offsets: dict[str, int]
+    active_size: int = -1
+    """Size of an active-guide block (CarState ``force``: 4 values per sample); -1: no such field."""
 
 
 _CS_LAYOUTS: dict[tuple[int, int], _CarStateLayout | None] = {}
@@ -83,6 +86,9 @@ def _carstate_layout(n: int, frame_len: int) -> _CarStateLayout | None:
             for k, name in enumerate(('dt', 'floor_point_offset', *_CS_ARRAYS))
         }
         arrays = {name: np.full(max(n, 1), sent[name])[:n] for name in _CS_ARRAYS}
+        # the active guide's fields (after every field read here, so they move no offset)
+        names = {f[0] for f in ts.fielddefs[CARSTATE][1]}
+        extra = {'active': False, 'force': np.zeros(0), 'force_missing': 0} if 'force' in names else {}
         msg = T[CARSTATE](
             header=T['std_msgs/msg/Header'](
                 stamp=T['builtin_interfaces/msg/Time'](sec=0x5A5A5A51, nanosec=0x3A5A5A52),
@@ -96,6 +102,7 @@ def _carstate_layout(n: int, frame_len: int) -> _CarStateLayout | None:
             floor_point_offset=sent['floor_point_offset'],
             trip_end=True,
             **arrays,
+            **extra,
         )
         raw = bytes(ts.serialize_cdr(msg, CARSTATE))
         patterns = {
@@ -117,7 +124,11 @@ def _carstate_layout(n: int, frame_len: int) -> _CarStateLayout | None:
                 _CS_LAYOUTS[key] = None
                 return None
             offsets[name] = i
-        _CS_LAYOUTS[key] = _CarStateLayout(len(raw), offsets)
+        active_size = -1
+        if extra:
+            extra = {'active': True, 'force': np.zeros(4 * n), 'force_missing': 0}
+            active_size = len(bytes(ts.serialize_cdr(dataclasses.replace(msg, **extra), CARSTATE)))
+        _CS_LAYOUTS[key] = _CarStateLayout(len(raw), offsets, active_size)
     return _CS_LAYOUTS[key]
 
 
@@ -156,7 +167,7 @@ def decode_carstate_blocks(raws: Sequence[bytes]) -> CarStateBatch:
         groups.setdefault((len(raw), flen, n), []).append(i)
     for (size, flen, n), idx in groups.items():
         lay = _carstate_layout(n, flen) if n >= 0 and flen >= 0 else None
-        if lay is not None and lay.size == size:
+        if lay is not None and size in (lay.size, lay.active_size):
             arr = np.frombuffer(b''.join(raws[i] for i in idx), dtype=np.uint8).reshape(len(idx), size)
             sel = np.asarray(idx)
             o = lay.offsets

@@ -18,3 +18,6 @@ float64[] floor_acceleration  # horizontal acceleration at the floor point [m/s^
 float64[] car_speed           # vertical speed of the car, + up [m/s]
 float64[] car_acceleration    # vertical acceleration of the car, + up, gravity excluded [m/s^2]
 bool trip_end                 # true when the block ends the trip
+bool active                   # true when the active guide ran in this block (simulator active: true)
+float64[] force               # force acting on the car at shoes 1-4 over each sample (held over the step), 4 values per sample, sample-major; empty when not active [N]
+uint64 force_missing          # samples of this block that got no valid answer from the guide controller (missing, late or non-finite: zero force commanded) [1]

@@ -11,3 +11,14 @@ simulator:
     floor_point: 0.0     # height above the mass centre where the Imu acceleration is taken [m]
     frame_id: car_floor  # frame of the published Imu
     initial_state: equilibrium  # each trip starts in static equilibrium on the shoes (or: rest)
+    # Active guide (issue 18, docs/control.md): actuators and sensors at the shoes, answered in
+    # lockstep by a guide_controller on guide/sensors -> guide/force.
+    active: false                # true: each sample waits for the guide controller's forces
+    force_limit: 300.0           # largest force of one actuator [N]
+    actuator_delay: 0.002        # transport delay of the actuators, a whole number of samples [s]
+    actuator_bandwidth: 20.0     # corner of the actuators' first-order lag [Hz]
+    sensor_ay_noise: 0.0029419949999999998  # accelerometer noise at the mass centre, 0.3 mg [m/s^2 rms]
+    sensor_atheta_noise: 0.001   # angular-acceleration sensor noise [rad/s^2 rms]
+    sensor_gap_noise: 1.0e-05    # gap sensor noise [m rms]
+    sensor_seed: 0               # seed of the sensor noise, the same for every trip
+    answer_timeout: 1.0          # longest wall-clock wait for one answer of the guide controller [s]

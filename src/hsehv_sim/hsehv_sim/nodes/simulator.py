@@ -11,30 +11,54 @@ first trip of a restarted rail_profile is a new trip, not an out-of-order block.
 before its ``trip_samples`` (rail_profile stopped or killed, a new trip began) is logged and closed
 with a CarState block that holds no samples, ``trip_end = true`` and ``first_sequence`` = the
 samples the trip got, so that ``first_sequence < trip_samples`` tells subscribers it is incomplete.
+
+Active mode (``active: true``; the active guide of issue 18, docs/control.md): the car carries an
+actuator at each shoe (:class:`hsehv_sim.actuator.ActuatorModel`: ``force_limit``,
+``actuator_delay``, ``actuator_bandwidth``) and the guide sensors
+(:class:`hsehv_sim.sensors.GuideSensorModel`: ``sensor_*_noise``, ``sensor_seed``), stepped sample by
+sample by :class:`hsehv_sim.active.ActiveRide` (the same stepper as ``python -m hsehv_control
+evaluate``). Each sample it publishes ``guide/sensors`` (hsehv_msgs/GuideSensors, ``sequence`` = the
+sample's index in the trip) and waits for the ``guide/force`` (hsehv_msgs/GuideForce) with that
+sequence and stamp, at most ``answer_timeout`` wall seconds, taking it directly from the subscription
+(:class:`hsehv_ros.lockstep.DirectSubscription`). No answer in time, no guide controller on the topic
+or a non-finite answer: zero force is commanded for that sample, counted (CarState
+``force_missing``) and warned (throttled); after MISSES_TO_PASSIVE answers in a row that did not come,
+the rest of the trip rides passive without waiting (a controller killed mid-trip cannot stall the
+graph). Stale answers (an earlier sample's) are discarded and counted. CarState carries the force
+that acted on the car at each sample (``force``) and ``active = true``.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 
 import numpy as np
-from hsehv_msgs.msg import CarState, ShoeExcitation
+from hsehv_msgs.msg import CarState, GuideForce, GuideSensors, ShoeExcitation
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from hsehv_ros.entry import run
+from hsehv_ros.lockstep import FORCE_TOPIC, LOCKSTEP_QOS, SENSORS_TOPIC, DirectSubscription
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
+from ..active import ActiveRide
+from ..actuator import ActuatorModel
 from ..car import CarParameters
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
+from ..sensors import GuideSensorModel
 from ..statespace import CarSystem, point_row
 
 GRAPH_PERIOD = 0.5
 """Wall period of the graph checks: excitation publisher gone, second publishers [s]."""
+MISSES_TO_PASSIVE = 3
+"""Answers in a row that did not come within answer_timeout before the rest of the trip rides passive."""
+WARN_PERIOD = 5.0
+"""Least wall time between two warnings of one kind about the guide controller's answers [s]."""
 
 DESIGN = (
     Spec(name='m', description='empty car mass', unit='kg', low=1.0, high=1.0e6),
@@ -61,7 +85,76 @@ SPECS = DESIGN + (
         choices=('equilibrium', 'rest'),
         description='state at each trip start: equilibrium (static, on the shoes) or rest (y = theta = 0)',
     ),
+    Spec(
+        name='active',
+        description='active guide: actuators and sensors at the shoes, answered in lockstep by a '
+        'guide_controller',
+    ),
+    Spec(
+        name='force_limit', description='largest force of an actuator (active)', unit='N', low=0.0, high=1.0e6
+    ),
+    Spec(
+        name='actuator_delay',
+        description='transport delay of the actuators, a whole number of samples (active)',
+        unit='s',
+        low=0.0,
+        high=1.0,
+    ),
+    Spec(
+        name='actuator_bandwidth',
+        description='corner of the actuators first-order lag (active)',
+        unit='Hz',
+        low=0.0,
+        high=1.0e5,
+    ),
+    Spec(
+        name='sensor_ay_noise',
+        description='accelerometer noise at the mass centre (active)',
+        unit='m/s^2 rms',
+        low=0.0,
+        high=100.0,
+    ),
+    Spec(
+        name='sensor_atheta_noise',
+        description='angular-acceleration sensor noise (active)',
+        unit='rad/s^2 rms',
+        low=0.0,
+        high=100.0,
+    ),
+    Spec(name='sensor_gap_noise', description='gap sensor noise (active)', unit='m rms', low=0.0, high=0.1),
+    Spec(
+        name='sensor_seed',
+        description='seed of the sensor noise, the same each trip (active)',
+        low=0,
+        high=2**31 - 1,
+    ),
+    Spec(
+        name='answer_timeout',
+        description='longest wall-clock wait for the guide controller to answer one sample (active)',
+        unit='s',
+        low=0.001,
+        high=60.0,
+    ),
 )
+
+
+def active_parts(values: dict, car: CarParameters, dt: float) -> tuple[ActuatorModel, GuideSensorModel]:
+    """The actuators and sensors of the parameters at sample period ``dt``; SimulatorError if invalid."""
+    actuator = ActuatorModel(
+        dt=dt,
+        delay_s=values['actuator_delay'],
+        bandwidth_hz=values['actuator_bandwidth'],
+        force_limit=values['force_limit'],
+    )
+    sensors = GuideSensorModel(
+        car=car,
+        dt=dt,
+        ay_noise=values['sensor_ay_noise'],
+        atheta_noise=values['sensor_atheta_noise'],
+        gap_noise=values['sensor_gap_noise'],
+        seed=int(values['sensor_seed']),
+    )
+    return actuator, sensors
 
 
 def car_from(values: dict) -> CarParameters:
@@ -90,6 +183,9 @@ class SimulatorNode(Node):
         self.sub = self.create_subscription(
             ShoeExcitation, 'shoe_excitation', self._on_excitation, STREAM_QOS
         )
+        self.sensors_pub = self.create_publisher(GuideSensors, SENSORS_TOPIC, LOCKSTEP_QOS)
+        self.force_sub = DirectSubscription(self, GuideForce, FORCE_TOPIC, LOCKSTEP_QOS)
+        self.active = False  # the current trip rides the active guide
         self.key = None  # (trip_id, trip) of the current trip
         self.open = False  # the current trip has not ended yet
         self.skipped_key = None
@@ -104,16 +200,23 @@ class SimulatorNode(Node):
             'rejected': 0,
             'trips': 0,
             'incomplete': 0,
+            'answered': 0,
+            'unanswered': 0,
+            'non_finite': 0,
+            'stale': 0,
         }
         self.publishers_seen: dict[str, int] = {}
         self.create_timer(GRAPH_PERIOD, self._check_graph)
         car = car_from(self.params.values)
-        self.get_logger().info(f'design {car.as_dict()}; applies to each trip from its first sample')
+        mode = 'active guide (answers on guide/force)' if self.params['active'] else 'passive guide'
+        self.get_logger().info(f'design {car.as_dict()}, {mode}; applies to each trip from its first sample')
 
     @staticmethod
     def _check(values: dict) -> str | None:
         try:
-            car_from(values)
+            car = car_from(values)
+            if values['active']:
+                active_parts(values, car, 1.0e-3)
         except (SimulatorError, ValueError) as exc:
             return str(exc)
         return None
@@ -138,14 +241,45 @@ class SimulatorNode(Node):
         self.dt = msg.dt
         self.expected = 0
         self.stats['trips'] += 1
+        self.active = bool(p['active'])
+        if self.active:
+            self._start_active(p, car, msg.dt)
         self.get_logger().info(
             f'trip {msg.trip} (id {msg.trip_id}): k={car.k:g} N/m c={car.c:g} N s/m '
             f'L={car.L:g} m load={car.load:g} kg, dt={msg.dt:g} s'
+            + (', active guide' if self.active else '')
         )
+
+    def _start_active(self, p: dict, car: CarParameters, dt: float) -> None:
+        try:
+            actuator, sensors = active_parts(p, car, dt)
+            start = str(p['initial_state'])
+            self.ride = ActiveRide(car, dt=dt, actuator=actuator, sensors=sensors, start=start)
+        except SimulatorError as exc:
+            self.active = False
+            self.get_logger().error(
+                f'active guide impossible at dt={dt:g} s ({exc}): this trip rides passive'
+            )
+            return
+        self.answer_timeout = float(p['answer_timeout'])
+        self.command = None  # the answer to the last reading, applied at the next step
+        self.ride_started = False
+        self.rows_out = 0  # rows of the ride already published
+        # the rows not yet published: (stamp [ns], trip time, speed, acceleration, answer missing)
+        self.meta: list[tuple[int, float, float, float, bool]] = []
+        self.misses_in_row = 0
+        self.given_up = False
+        self.ask = GuideSensors()
+        self.ask.header.frame_id = self.frame_id
+        self.ask.dt = float(dt)
 
     def _end_early(self, why: str) -> None:
         """Close the open trip that stopped short of its samples: log it, publish the marker block."""
         self.open = False
+        if self.active and self.ride_started and self.command is not False:
+            self.ride.finish(self.command)  # the last reading's answer: its row is complete
+            self.command = False
+            self._publish_active(trip_end=False)
         self.stats['incomplete'] += 1
         total = f'{self.trip_samples}' if self.trip_samples else 'an unknown number of'
         self.get_logger().warning(
@@ -231,11 +365,151 @@ class SimulatorNode(Node):
                 f'{skipped} excitation samples missing before {msg.first_sequence} in '
                 f'trip {msg.trip}; integrating across the gap'
             )
+        if self.active:
+            self._active_block(msg, u.reshape(count, 4), u_dot.reshape(count, 4))
+            return
         r = self.system.load(u.reshape(count, 4), u_dot.reshape(count, 4))
         z, dz = self.integrator.push(r, skipped=skipped)
         self.expected = msg.first_sequence + count
         self.stats['samples'] += count
         self._publish(msg, z, dz)
+
+    # -- active guide -----------------------------------------------------------------------------
+    def _active_block(self, msg: ShoeExcitation, u: np.ndarray, u_dot: np.ndarray) -> None:
+        """Step the active car through the block, one lockstep round trip per sample."""
+        ride = self.ride
+        t0_ns = to_ns(msg.header.stamp)
+        dt_ns = msg.dt * 1e9
+        height, speed, accel, times = msg.car_height, msg.car_speed, msg.car_acceleration, msg.trip_time
+        for i in range(u.shape[0]):
+            h, v = float(height[i]), float(speed[i])
+            if not self.ride_started:
+                reading = ride.start(u=u[i], v=u_dot[i], height=h, speed=v)
+                self.ride_started = True
+            else:
+                reading = ride.advance(self.command, u=u[i], v=u_dot[i], height=h, speed=v)
+            stamp_ns = t0_ns + int(round(i * dt_ns))
+            self.command = self._ask(msg.first_sequence + i, stamp_ns, reading)
+            self.meta.append((stamp_ns, float(times[i]), v, float(accel[i]), self.command is None))
+        self.expected = msg.first_sequence + u.shape[0]
+        self.stats['samples'] += u.shape[0]
+        if msg.trip_end:
+            ride.finish(self.command)
+            self.command = False
+        self._publish_active(trip_end=msg.trip_end)
+        if msg.trip_end:
+            self._trip_done(msg)
+
+    def _ask(self, sequence: int, stamp_ns: int, reading) -> np.ndarray | None:
+        """Publish the reading, wait for its answer; the command, or None (zero force held)."""
+        s = self.stats
+        log = self.get_logger()
+        if self.given_up:
+            s['unanswered'] += 1
+            return None
+        if self.sensors_pub.get_subscription_count() == 0:
+            s['unanswered'] += 1
+            log.warning(
+                f'no guide controller subscribes {self.sensors_pub.topic_name}: sample {sequence} of trip '
+                f'{self.trip} held at zero force ({s["unanswered"]} unanswered so far)',
+                throttle_duration_sec=WARN_PERIOD,
+            )
+            return None
+        ask = self.ask
+        ask.header.stamp.sec, ask.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        ask.sequence = sequence
+        ask.car_height = reading.car_height
+        ask.car_speed = reading.car_speed
+        ask.ay = reading.ay
+        ask.atheta = reading.atheta
+        ask.gap = reading.gap
+        self.sensors_pub.publish(ask)
+        sec, nsec = ask.header.stamp.sec, ask.header.stamp.nanosec
+        take = self.force_sub.take_within
+        end = time.monotonic() + self.answer_timeout
+        while True:
+            got = take(max(0.0, end - time.monotonic()))
+            if got is None:
+                break
+            if got.sequence == sequence and got.header.stamp.sec == sec and got.header.stamp.nanosec == nsec:
+                force = got.force
+                if not math.isfinite(float(force @ force)):
+                    s['non_finite'] += 1
+                    log.warning(
+                        f'non-finite guide force for sample {sequence} of trip {self.trip}: zero force held '
+                        f'({s["non_finite"]} so far)',
+                        throttle_duration_sec=WARN_PERIOD,
+                    )
+                    self.misses_in_row = 0
+                    return None
+                s['answered'] += 1
+                self.misses_in_row = 0
+                return np.array(force, dtype=float)
+            s['stale'] += 1  # an answer to an earlier sample that came too late
+        s['unanswered'] += 1
+        self.misses_in_row += 1
+        log.warning(
+            f'no guide force for sample {sequence} of trip {self.trip} within {self.answer_timeout:g} s: '
+            f'zero force held ({s["unanswered"]} unanswered so far)',
+            throttle_duration_sec=WARN_PERIOD,
+        )
+        if self.misses_in_row >= MISSES_TO_PASSIVE:
+            self.given_up = True
+            log.warning(
+                f'{self.misses_in_row} guide forces in a row did not come: the rest of trip {self.trip} '
+                'rides passive (zero force, no waiting)'
+            )
+        return None
+
+    def _publish_active(self, *, trip_end: bool) -> None:
+        """Publish the completed rows of the ride not yet published: Imu per sample, one CarState."""
+        rows = self.ride.rows
+        first, end = self.rows_out, len(rows)
+        if end <= first:
+            return
+        meta, self.meta = self.meta[: end - first], self.meta[end - first :]
+        n = end - first
+        z = np.empty((n, 4))
+        acc = np.empty((n, 2))
+        force = np.empty((n, 4))
+        for j in range(n):
+            # ActiveRide rows: (height, speed, w, force, command, state, acceleration, ay, atheta, gap)
+            row = rows[first + j]
+            force[j] = row[3]
+            z[j] = row[5]
+            acc[j] = row[6]
+        floor_acc = acc @ self.row
+        imu = self.imu
+        stamp = imu.header.stamp
+        for j in range(n):
+            stamp.sec, stamp.nanosec = divmod(meta[j][0], 1_000_000_000)
+            imu.angular_velocity.x = float(z[j, 3])
+            imu.linear_acceleration.y = float(floor_acc[j])
+            imu.linear_acceleration.z = meta[j][3]
+            self.imu_pub.publish(imu)
+        self.next_stamp_ns = meta[-1][0] + int(round(self.dt * 1e9))
+        st = CarState()
+        st.header.stamp = from_ns(meta[0][0])
+        st.header.frame_id = self.frame_id
+        st.trip = self.trip
+        st.trip_id = self.trip_id
+        st.trip_samples = self.trip_samples
+        st.first_sequence = first
+        st.dt = self.dt
+        st.floor_point_offset = self.floor_point
+        st.trip_time = [m[1] for m in meta]
+        st.y, st.theta, st.y_dot, st.theta_dot = (np.ascontiguousarray(z[:, j]) for j in range(4))
+        st.y_ddot = np.ascontiguousarray(acc[:, 0])
+        st.theta_ddot = np.ascontiguousarray(acc[:, 1])
+        st.floor_acceleration = floor_acc
+        st.car_speed = [m[2] for m in meta]
+        st.car_acceleration = [m[3] for m in meta]
+        st.trip_end = trip_end
+        st.active = True
+        st.force = force.ravel()
+        st.force_missing = sum(1 for m in meta if m[4])
+        self.state_pub.publish(st)
+        self.rows_out = end
 
     def _reject(self, msg: ShoeExcitation, reason: str) -> None:
         self.stats['rejected'] += 1
@@ -276,17 +550,26 @@ class SimulatorNode(Node):
         st.trip_end = msg.trip_end
         self.state_pub.publish(st)
         if msg.trip_end:
-            self.open = False
-            s = self.stats
-            short = ''
-            if self.trip_samples and self.expected < self.trip_samples:
-                s['incomplete'] += 1
-                short = f'; ended early at {self.expected} of {self.trip_samples} samples (incomplete)'
-            log = self.get_logger().warning if short else self.get_logger().info
-            log(
-                f'trip {msg.trip} done: {s["samples"]} samples so far, {s["dropped"]} missing, '
-                f'{s["out_of_order"]} out of order, {s["rejected"]} rejected{short}'
+            self._trip_done(msg)
+
+    def _trip_done(self, msg: ShoeExcitation) -> None:
+        self.open = False
+        s = self.stats
+        short = ''
+        if self.trip_samples and self.expected < self.trip_samples:
+            s['incomplete'] += 1
+            short = f'; ended early at {self.expected} of {self.trip_samples} samples (incomplete)'
+        log = self.get_logger().warning if short else self.get_logger().info
+        guide = ''
+        if self.active:
+            guide = (
+                f'; guide: {s["answered"]} answered, {s["unanswered"]} unanswered, {s["non_finite"]} '
+                f'non-finite, {s["stale"]} stale so far'
             )
+        log(
+            f'trip {msg.trip} done: {s["samples"]} samples so far, {s["dropped"]} missing, '
+            f'{s["out_of_order"]} out of order, {s["rejected"]} rejected{guide}{short}'
+        )
 
     # -- graph ------------------------------------------------------------------------------------
     def _check_graph(self) -> None:
