@@ -23,4 +23,5 @@ analyser:
     axes: "x,y,z"               # source axes for X, Y, Z with signs, e.g. "-y,x,z"
     bag_timeout: 600.0          # time budget of one ~/analyse_bag request [s]
     bag_dirs: []                # directories ~/analyse_bag may read from; empty: any
+    guide_state_topic: ""       # CarState topic of an active-guide simulator: unanswered guide forces become a warning of the run; empty: none
     diagnose: false             # also publish hsehv_msgs/RideDiagnostics per run on ride_diagnostics (docs/diagnosis.md)

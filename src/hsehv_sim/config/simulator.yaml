@@ -21,4 +21,4 @@ simulator:
     sensor_atheta_noise: 0.001   # angular-acceleration sensor noise [rad/s^2 rms]
     sensor_gap_noise: 1.0e-05    # gap sensor noise [m rms]
     sensor_seed: 0               # seed of the sensor noise, the same for every trip
-    answer_timeout: 1.0          # longest wall-clock wait for one answer of the guide controller [s]
+    answer_timeout: 0.5          # longest wall-clock wait for one answer of the guide controller; MISSES_TO_PASSIVE (2) in a row: passive for the rest of the trip (2 x 0.5 s stays under the analyser's 2 s silence timeout) [s]

@@ -197,6 +197,12 @@ SPECS = [
         read_only=True,
     ),
     Spec(
+        name='guide_state_topic',
+        description='hsehv_msgs/CarState topic of an active-guide simulator: samples it rode without the '
+        "guide controller's answer (force_missing) become a warning of the run; empty: none",
+        read_only=True,
+    ),
+    Spec(
         name='bag_dirs',
         description='directories ~/analyse_bag may read; empty: any',
         kind='str_list',
@@ -405,6 +411,13 @@ class Analyser(Node):
 
             self.diagnosis = DiagnosisPublisher(self)  # its own worker: never on the intake or analysis path
         self.create_service(AnalyseBag, '~/analyse_bag', self.on_analyse_bag, callback_group=self.group)
+        # active guide: samples without the controller's answer, per trip id not yet reported
+        self.guide_missing: dict[int, int] = {}
+        self.guide_reported: set[int] = set()
+        if p['guide_state_topic']:
+            self.create_subscription(
+                CarState, p['guide_state_topic'], self.on_guide_state, stream_qos(), callback_group=self.group
+            )
         self.bag_busy = threading.Lock()
         self.bag_job: BagJob | None = None
         self.stopping = threading.Event()
@@ -428,6 +441,11 @@ class Analyser(Node):
         """Hold the latest sound level [dB(A)]."""
         if math.isfinite(msg.data):
             self.level = float(msg.data)
+
+    def on_guide_state(self, msg: CarState) -> None:
+        """Count the samples the active guide rode without its controller's answer, per trip."""
+        if msg.trip_id not in self.guide_reported:
+            self.guide_missing[msg.trip_id] = self.guide_missing.get(msg.trip_id, 0) + int(msg.force_missing)
 
     # analysis thread
 
@@ -467,7 +485,16 @@ class Analyser(Node):
     def _completed(self, runs: list[RunResult]) -> None:
         """Publish finished runs (the one place where a run leaves the node: hook further outputs here)."""
         for result in runs:
-            self.pub.publish(to_msg(result))
+            out = to_msg(result)
+            trips, self.guide_missing = self.guide_missing, {}
+            self.guide_reported.update(trips)  # blocks of these trips that come later are not counted
+            missing = sum(trips.values())
+            if missing:
+                out.warnings.append(
+                    f'active guide: at least {missing} samples of this trip got no answer from the guide '
+                    'controller (zero force held; the car rode passive there): not the active ride'
+                )
+            self.pub.publish(out)
             if self.diagnosis is not None:
                 self.diagnosis.submit(result)
             self.runs += 1

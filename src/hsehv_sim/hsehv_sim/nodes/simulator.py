@@ -55,7 +55,7 @@ from ..statespace import CarSystem, point_row
 
 GRAPH_PERIOD = 0.5
 """Wall period of the graph checks: excitation publisher gone, second publishers [s]."""
-MISSES_TO_PASSIVE = 3
+MISSES_TO_PASSIVE = 2
 """Answers in a row that did not come within answer_timeout before the rest of the trip rides passive."""
 WARN_PERIOD = 5.0
 """Least wall time between two warnings of one kind about the guide controller's answers [s]."""
