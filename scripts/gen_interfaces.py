@@ -9,7 +9,8 @@ from pathlib import Path
 TOP = Path(__file__).resolve().parents[1]
 CONFIGS = [('hsehv_sim', 'rail_profile.yaml'), ('hsehv_sim', 'simulator.yaml'),
            ('hsehv_analysis', 'analyser.yaml'), ('hsehv_analysis', 'recorder.yaml'),
-           ('hsehv_opt', 'optimiser.yaml')]
+           ('hsehv_opt', 'optimiser.yaml'),
+           ('hsehv_control', 'guide_controller.yaml')]
 
 
 def render() -> str:

@@ -43,3 +43,28 @@ def test_a_drifted_yaml_is_noticed(tmp_path, field):
     path = tmp_path / 'optimiser.yaml'
     path.write_text(yaml.safe_dump({'optimiser': {'ros__parameters': p}}))
     assert load_config(path) != OptimiserConfig()
+
+
+def test_guide_controller_yaml_is_the_klk2_and_the_library_options():
+    from hsehv_control.controllers import CONTROLLERS, make_controller
+    from hsehv_control.railmap import RailMap
+
+    p = _params('hsehv_control', 'guide_controller.yaml', 'guide_controller')
+    assert {name: p[name] for name in ('m', 'J', 'k', 'c', 'l1', 'l2', 'load')} == KLK2.as_dict()
+    rail_map = RailMap(height=[0.0, 1.0], deviation=[[0.0] * 4] * 2)
+    for name in CONTROLLERS:
+        defaults = type(make_controller(name, car=KLK2, dt=p['dt'], force_limit=p['force_limit'],
+                                        rail_map=rail_map)).defaults
+        # every option of the library has its parameter, with the library's default
+        assert {k: p.get(f'options.{k}') for k in defaults} == defaults, name
+
+
+def test_simulator_yaml_actuator_and_sensors_are_the_library_defaults():
+    from hsehv_sim import actuator, sensors
+
+    p = _params('hsehv_sim', 'simulator.yaml', 'simulator')
+    assert (p['force_limit'], p['actuator_delay'], p['actuator_bandwidth']) == (
+        actuator.DEFAULT_FORCE_LIMIT, actuator.DEFAULT_DELAY_S, actuator.DEFAULT_BANDWIDTH_HZ)
+    assert (p['sensor_ay_noise'], p['sensor_atheta_noise'], p['sensor_gap_noise']) == (
+        sensors.DEFAULT_AY_NOISE, sensors.DEFAULT_ATHETA_NOISE, sensors.DEFAULT_GAP_NOISE)
+    assert p['active'] is False

@@ -92,14 +92,21 @@ def stream_qos_lockstep():
     return q
 
 
-def test_lockstep_one_answer_per_sample_same_sequence_new_run_at_zero(start_node, rclpy_node):
+def test_lockstep_one_answer_per_sample_same_sequence_new_run_at_zero(start_node, rclpy_node, tmp_path):
     forces: list[GuideForce] = []
     sub = rclpy_node.create_subscription(GuideForce, 'guide/force', forces.append, LOCKSTEP_QOS)
     pub = rclpy_node.create_publisher(GuideSensors, 'guide/sensors', LOCKSTEP_QOS)
     ctl = start_node('hsehv_control', 'guide_controller', *ros_args('controller:=lqr'))
+    bag = tmp_path / 'guide_bag'
+    rec = start_node(
+        'hsehv_analysis', 'recorder', *ros_args('topics:=[guide/sensors, guide/force]', f'output:={bag}')
+    )
     assert rclpy_node.spin_until(
-        lambda: pub.get_subscription_count() >= 1 and sub.get_publisher_count() >= 1, 60.0
-    ), ctl.output()
+        lambda: pub.get_subscription_count() >= 2
+        and sub.get_publisher_count() >= 1
+        and rclpy_node.count_subscribers('/guide/force') >= 2,
+        60.0,
+    ), ctl.output() + rec.output()
     rng = np.random.default_rng(1)
     n = 150
     readings = [(rng.normal(0, 0.05), rng.normal(0, 0.02), rng.normal(0, 2e-4, 4)) for _ in range(n)]
@@ -134,6 +141,17 @@ def test_lockstep_one_answer_per_sample_same_sequence_new_run_at_zero(start_node
     assert ctl.running()
     assert ctl.stop() == 0
     assert f'{2 * n} samples answered in 2 runs' in ctl.output()
+    # the recorder keeps both lockstep topics, and the bag decodes with the new message types
+    assert rec.stop() == 0, rec.output()
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag]) as reader:
+        seen = {'/guide/sensors': [], '/guide/force': []}
+        for c, _, raw in reader.messages():
+            seen[c.topic].append(reader.deserialize(raw, c.msgtype))
+    assert [m.sequence for m in seen['/guide/sensors']] == [i for i, _ in sent]
+    assert [m.sequence for m in seen['/guide/force']] == [i for i, _ in sent]
+    np.testing.assert_array_equal(np.array([m.force for m in seen['/guide/force']]), f)
 
 
 def test_closed_loop_ride_through_the_graph_equals_the_in_process_evaluation(start_node, rclpy_node):
