@@ -16,6 +16,7 @@
   <exec_depend>hsehv_sim</exec_depend>
   <exec_depend>hsehv_analysis</exec_depend>
   <exec_depend>hsehv_opt</exec_depend>
+  <exec_depend>hsehv_control</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -70,9 +70,36 @@ def test_plan_arguments_integer_time_scale_record_and_car_file(tmp_path):
     )
 
 
+def test_plan_controller_starts_the_guide_controller_and_sets_the_simulator_active(tmp_path):
+    car = tmp_path / 'car.yaml'
+    car.write_text('simulator:\n  ros__parameters:\n    m: 2000.0\n    J: 9000\n    l1: 3.0\n    l2: 3.5\n')
+    nodes = plan({'controller': 'lqr', 'record': 'true', 'car': str(car)}, default_car=DEFAULT_CAR)
+    assert [n.executable for n in nodes] == [
+        'simulator', 'guide_controller', 'analyser', 'recorder', 'optimiser', 'rail_profile'
+    ]
+    nodes = by_exe(nodes)
+    assert nodes['simulator'].parameters == [str(car), {'active': True}]
+    ctl = nodes['guide_controller']
+    assert ctl.package == 'hsehv_control'
+    assert merged(ctl) == {'controller': 'lqr', 'm': 2000.0, 'J': 9000.0, 'k': 100000.0, 'c': 1000.0,
+                           'l1': 3.0, 'l2': 3.5, 'load': 0.0}
+    assert merged(nodes['analyser'])['guide_state_topic'] == 'car/state'
+    assert merged(nodes['recorder'])['topics'] == ['car/imu', 'car/state', 'guide/sensors', 'guide/force']
+    rail = merged(nodes['rail_profile'])
+    # the analyser's car/state subscription is one more; the first trip waits for the controller too
+    assert rail['wait_for'] == ['shoe_excitation=1', 'car/imu=2', 'car/state=2', 'guide/sensors=1']
+    passive = by_exe(plan({'controller': 'none'}, default_car=DEFAULT_CAR))
+    assert 'guide_controller' in passive and merged(passive['guide_controller'])['controller'] == 'none'
+    assert 'guide_controller' not in by_exe(plan({}, default_car=DEFAULT_CAR))
+    mapped = by_exe(plan({'controller': 'lqr_map', 'rail_map': '/maps/rail.csv'}, default_car=DEFAULT_CAR))
+    assert merged(mapped['guide_controller'])['rail_map'] == '/maps/rail.csv'
+
+
 @pytest.mark.parametrize(
     ('args', 'needle'),
     [
+        ({'controller': 'pid'}, 'controller:='),
+        ({'controller': 'map'}, 'rail_map:='),
         ({'time_scale': 'fast'}, 'time_scale'),
         ({'time_scale': '0'}, 'outside'),
         ({'travel': 'nan'}, 'travel'),

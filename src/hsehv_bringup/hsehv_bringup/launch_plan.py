@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from hsehv_control.controllers import CONTROLLERS
 
 ARGUMENTS: tuple[tuple[str, str, str], ...] = (
     ('time_scale', '1.0', 'simulated seconds per wall second (an integer or a decimal, e.g. 2 or 2.5)'),
@@ -34,6 +35,13 @@ ARGUMENTS: tuple[tuple[str, str, str], ...] = (
     ('record', 'false', 'record car/imu and car/state with the hsehv recorder'),
     ('bag', 'hsehv_recording', 'bag folder of the recorder'),
     ('wait_timeout', '30.0', 'longest wait of trip 1 for the analyser (and recorder) [s]; 0: no limit'),
+    (
+        'controller',
+        '',
+        'active guide (docs/control.md): none, skyhook, lqr, map or lqr_map starts guide_controller, '
+        'designed for the car file, and sets the simulator active (lockstep); empty: the passive car',
+    ),
+    ('rail_map', '', 'rail map file (CSV or JSON) of controller:=map or lqr_map'),
 )
 """(name, default, description) of every launch argument."""
 
@@ -90,7 +98,8 @@ def car_values(path: str | Path) -> dict[str, float]:
 def plan(args: dict[str, str], *, default_car: str | Path) -> list[NodeSpec]:
     """The nodes of the hsehv graph for the launch ``args``; ``default_car``: the installed simulator.yaml.
 
-    Order: simulator, analyser, recorder, optimiser, rail_profile (its trip 1 waits for the others).
+    Order: simulator, (controller:=) guide_controller, analyser, recorder, optimiser, rail_profile (its
+    trip 1 waits for the others).
     """
     args = {name: args.get(name, default) for name, default, _ in ARGUMENTS} | dict(args)
     time_scale = _number(args, 'time_scale', 0.01, 1000.0)
@@ -104,13 +113,24 @@ def plan(args: dict[str, str], *, default_car: str | Path) -> list[NodeSpec]:
     survey = str(args['survey']).strip()
     if profile == 'survey' and not survey:
         raise LaunchArgumentError('profile:=survey needs survey:=<csv file>')
+    controller = str(args['controller']).strip()
+    if controller and controller not in CONTROLLERS:
+        raise LaunchArgumentError(f'controller:={controller!r} must be one of {", ".join(CONTROLLERS)}')
+    rail_map = str(args['rail_map']).strip()
+    if controller in ('map', 'lqr_map') and not rail_map:
+        raise LaunchArgumentError(f'controller:={controller} needs rail_map:=<map file>')
     car_file = str(args['car']).strip()
     car = car_values(default_car) | (car_values(car_file) if car_file else {})
     for key in ('m', 'J', 'l1', 'l2'):
         if not isinstance(car.get(key), (int, float)) or isinstance(car.get(key), bool):
             raise LaunchArgumentError(f'car file: {key} must be a number, got {car.get(key)!r}')
 
-    wait_for = ['shoe_excitation=1', f'car/imu={2 if record else 1}'] + (['car/state=1'] if record else [])
+    states = int(record) + int(bool(controller))  # the recorder and the analyser's guide count
+    wait_for = ['shoe_excitation=1', f'car/imu={2 if record else 1}'] + (
+        [f'car/state={states}'] if states else []
+    )
+    if controller:
+        wait_for.append('guide/sensors=1')
     rail = {
         'time_scale': time_scale,
         'motion.travel': travel,
@@ -123,18 +143,21 @@ def plan(args: dict[str, str], *, default_car: str | Path) -> list[NodeSpec]:
     }
     if survey:
         rail['profile.survey_path'] = survey
-    nodes = [
-        NodeSpec('hsehv_sim', 'simulator', [car_file] if car_file else []),
-        NodeSpec('hsehv_analysis', 'analyser', [{'topic': 'car/imu'}]),
-    ]
+    sim_params: list[Any] = [car_file] if car_file else []
+    if controller:
+        sim_params.append({'active': True})
+    nodes = [NodeSpec('hsehv_sim', 'simulator', sim_params)]
+    analyser = {'topic': 'car/imu'}
+    topics = ['car/imu', 'car/state']
+    if controller:
+        design = {key: float(car.get(key, 0.0)) for key in ('m', 'J', 'k', 'c', 'l1', 'l2', 'load')}
+        guide = {'controller': controller} | design | ({'rail_map': rail_map} if rail_map else {})
+        nodes.append(NodeSpec('hsehv_control', 'guide_controller', [guide]))
+        analyser['guide_state_topic'] = 'car/state'
+        topics += ['guide/sensors', 'guide/force']
+    nodes.append(NodeSpec('hsehv_analysis', 'analyser', [analyser]))
     if record:
-        nodes.append(
-            NodeSpec(
-                'hsehv_analysis',
-                'recorder',
-                [{'topics': ['car/imu', 'car/state'], 'output': str(args['bag'])}],
-            )
-        )
+        nodes.append(NodeSpec('hsehv_analysis', 'recorder', [{'topics': topics, 'output': str(args['bag'])}]))
     nodes.append(
         NodeSpec(
             'hsehv_opt',

@@ -1,7 +1,8 @@
 """The hsehv graph on a full ROS 2 install: ``ros2 launch hsehv_bringup hsehv.launch.py``.
 
-simulator, analyser, optimiser, (record:=true) the recorder, and rail_profile, whose first trip
-waits until the analyser and the recorder subscribe. Arguments: ``ros2 launch hsehv_bringup
+simulator, analyser, optimiser, (record:=true) the recorder, (controller:=lqr etc.) the
+guide_controller with the simulator active, and rail_profile, whose first trip waits until the
+analyser, the recorder and the guide controller subscribe. Arguments: ``ros2 launch hsehv_bringup
 hsehv.launch.py --show-args``; what they turn into is :func:`hsehv_bringup.launch_plan.plan`.
 Ctrl-C stops every node cleanly (exit code 0, no traceback).
 """
