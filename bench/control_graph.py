@@ -17,7 +17,8 @@ Prints one JSON object:
   controller, nothing else published): what DDS and the scheduler of this machine allow at the time;
   with ``load_average_1min`` it tells a loaded machine from a slow loop.
 
-Run: ``. scripts/env.sh && python bench/control_graph.py [--quick]`` (after ``make setup``).
+Run: ``. scripts/env.sh && python bench/control_graph.py [--quick]`` (after ``make setup``; runs itself
+in a private network namespace).
 """
 
 from __future__ import annotations
@@ -40,9 +41,8 @@ REPO = Path(__file__).resolve().parents[1]
 for pkg in ('hsehv_sim', 'hsehv_control', 'hsehv_analysis', 'hsehv_opt', 'hsehv_bringup', 'hsehv_ros'):
     sys.path.insert(0, str(REPO / 'src' / pkg))
 
-from hsehv_control.evaluate import evaluate, make_rail, ride_figures  # noqa: E402
-
 from hsehv_bringup.graph import Graph  # noqa: E402
+from hsehv_control.evaluate import evaluate, make_rail, ride_figures  # noqa: E402
 from hsehv_sim.car import KLK2  # noqa: E402
 
 PLANT = dataclasses.replace(KLK2, m=KLK2.m * 1.08, k=KLK2.k * 0.9, c=KLK2.c * 1.2)
@@ -227,4 +227,6 @@ def main() -> None:
 
 
 if __name__ == '__main__':
+    if os.environ.get('HSEHV_NETNS') != '1':
+        os.execvp('bash', ['bash', str(REPO / 'scripts' / 'in-netns.sh'), sys.executable, *sys.argv])
     main()

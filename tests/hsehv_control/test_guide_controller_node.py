@@ -18,9 +18,9 @@ import pytest
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip('rclpy')
-from hsehv_control.evaluate import evaluate, make_rail, ride_figures  # noqa: E402
 from hsehv_msgs.msg import CarState, GuideForce, GuideSensors, RideQuality  # noqa: E402
 
+from hsehv_control.evaluate import evaluate, make_rail, ride_figures  # noqa: E402
 from hsehv_ros.lockstep import LOCKSTEP_QOS  # noqa: E402
 from hsehv_ros.qos import STREAM_QOS  # noqa: E402
 from hsehv_sim.car import KLK2  # noqa: E402

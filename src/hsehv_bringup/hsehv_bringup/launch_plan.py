@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+
 from hsehv_control.controllers import CONTROLLERS
 
 ARGUMENTS: tuple[tuple[str, str, str], ...] = (
