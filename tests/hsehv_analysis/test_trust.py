@@ -361,7 +361,13 @@ def test_live_equals_offline_with_poison_and_odd_batches() -> None:
 
 
 def carstate_raws(
-    rec: Recording, *, trip_id: int, first: int = 0, block: int = 10, dt: float = 1.0 / FS
+    rec: Recording,
+    *,
+    trip_id: int,
+    first: int = 0,
+    block: int = 10,
+    dt: float = 1.0 / FS,
+    active: bool = False,
 ) -> list[bytes]:
     ts = typestore()
     T = ts.types
@@ -392,6 +398,9 @@ def carstate_raws(
             car_speed=zero,
             car_acceleration=rec.z[s:e].copy(),
             trip_end=e == n,
+            active=active,
+            force=np.full(4 * (e - s) if active else 0, 123.0),  # an active guide's forces [N]
+            force_missing=1 if active else 0,
         )
         out.append(bytes(ts.serialize_cdr(msg, 'hsehv_msgs/msg/CarState')))
     return out
@@ -407,6 +416,27 @@ def test_carstate_blocks_decode_at_fixed_offsets() -> None:
     assert np.array_equal(np.concatenate(batch.y), rec.y) and np.array_equal(np.concatenate(batch.z), rec.z)
     assert set(batch.trip_id.tolist()) == {42}
     assert batch.first_sequence[3] == 30
+
+
+def test_active_guide_carstate_blocks_decode_at_fixed_offsets_too(monkeypatch) -> None:
+    """Blocks with the applied forces (simulator active) take the fast path, not rosbags per block."""
+    import hsehv_analysis.livestream as ls
+
+    if 'hsehv_msgs/msg/CarState' not in typestore().types:
+        pytest.skip('hsehv_msgs definitions not found')
+    rec = on_ns_grid(trip(fs=FS, pre=1.0, post=1.0, cruise=0.5).recording)
+    raws = carstate_raws(rec, trip_id=7, active=True)
+
+    def no_slow_path(*args, **kwargs):
+        raise AssertionError('decoded one by one')
+
+    store = ls.typestore()
+    monkeypatch.setattr(store, 'deserialize_cdr', no_slow_path)
+    batch = decode_carstate_blocks(raws[:-1])  # the last block is shorter: its own layout
+    assert batch.malformed == 0
+    n = sum(y.size for y in batch.y)
+    assert np.array_equal(np.concatenate(batch.y), rec.y[:n])
+    assert np.array_equal(np.concatenate(batch.z), rec.z[:n])
 
 
 def test_carstate_trips_poison_dt_and_mid_trip_join() -> None:
