@@ -132,8 +132,11 @@ sub = DirectSubscription(node, GuideSensors, 'bench/sensors', LOCKSTEP_QOS)
 pub = node.create_publisher(GuideForce, 'bench/force', LOCKSTEP_QOS)
 out = GuideForce()
 end = time.monotonic() + float(sys.argv[1])
-while time.monotonic() < end:
-    m = sub.take()
+while time.monotonic() < end and rclpy.ok():
+    try:
+        m = sub.take()
+    except Exception:  # the context went down with SIGTERM
+        break
     if m is None:
         sub.wait(0.1)
         continue
@@ -178,7 +181,11 @@ def transport_baseline(n: int) -> float:
         return n / (time.monotonic() - t0)
     finally:
         echo.terminate()
-        echo.wait(10)
+        try:
+            echo.wait(10)
+        except subprocess.TimeoutExpired:
+            echo.kill()
+            echo.wait(10)
         node.destroy_node()
         rclpy.shutdown(context=context)
 

@@ -163,6 +163,7 @@ IDLE = [
     ('hsehv_analysis', 'analyser', []),
     ('hsehv_analysis', 'recorder', ['-p', 'output:=OUT']),
     ('hsehv_opt', 'optimiser', []),
+    ('hsehv_control', 'guide_controller', []),
 ]
 
 
@@ -191,6 +192,30 @@ def test_simulator_stops_cleanly_during_intake(procs, rclpy_node, sig):
     sim, rail, _, _ = _stream(procs, rclpy_node)
     _assert_clean(sim, sim.signal_twice(sig), f'simulator in intake, {signal.Signals(sig).name} x2')
     assert rail.proc.poll() is None
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['int', 'term'])
+def test_guide_controller_and_active_simulator_stop_cleanly_in_lockstep(procs, rclpy_node, sig):
+    from hsehv_msgs.msg import GuideForce
+
+    from hsehv_ros.lockstep import LOCKSTEP_QOS
+
+    forces = _counter(rclpy_node, GuideForce, 'guide/force', LOCKSTEP_QOS)
+    sim = procs('hsehv_sim', 'simulator', '-p', 'active:=true')
+    ctl = procs('hsehv_control', 'guide_controller')
+    procs(
+        'hsehv_sim',
+        'rail_profile',
+        *TRIP,
+        '-p',
+        'wait_for:=[shoe_excitation=1, guide/sensors=1]',
+    )
+    assert rclpy_node.spin_until(lambda: forces['n'] > 300, 120.0), (
+        sim.output()[-2000:] + ctl.output()[-2000:]
+    )
+    _assert_clean(ctl, ctl.signal_twice(sig), f'guide_controller answering, {signal.Signals(sig).name} x2')
+    assert sim.proc.poll() is None  # the simulator goes on, passive
+    _assert_clean(sim, sim.signal_twice(sig), f'simulator in lockstep, {signal.Signals(sig).name} x2')
 
 
 def test_analyser_stops_cleanly_during_intake(procs, rclpy_node):

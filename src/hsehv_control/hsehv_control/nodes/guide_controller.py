@@ -274,9 +274,22 @@ class GuideControllerNode(Node):
         )
 
 
+def _build() -> GuideControllerNode:
+    """The node; a stop signal during its construction (the design takes a while, and the signal shuts
+    the context down under it) is a clean stop, as in the analyser."""
+    import rclpy
+
+    try:
+        return GuideControllerNode()
+    except Exception:
+        if not rclpy.ok():
+            raise KeyboardInterrupt from None
+        raise
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point of ``ros2 run hsehv_control guide_controller``."""
-    sys.exit(run(GuideControllerNode, name=NAME, args=args, startup_errors=(ControllerError, SimulatorError)))
+    sys.exit(run(_build, name=NAME, args=args, startup_errors=(ControllerError, SimulatorError)))
 
 
 if __name__ == '__main__':

@@ -415,6 +415,12 @@ class SimulatorNode(Node):
                 throttle_duration_sec=WARN_PERIOD,
             )
             return None
+        if self.force_sub.publisher_count() == 0:
+            # a controller subscribed, its guide/force not matched with us yet (discovery): give it
+            # the answer time to match, else its answer would be lost
+            end = time.monotonic() + self.answer_timeout
+            while self.force_sub.publisher_count() == 0 and time.monotonic() < end:
+                time.sleep(0.01)
         ask = self.ask
         ask.header.stamp.sec, ask.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         ask.sequence = sequence
