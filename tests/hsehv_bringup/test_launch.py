@@ -154,3 +154,45 @@ def test_rail_profile_first_analyser_two_seconds_later_still_gets_a_whole_first_
     assert rq.v_max == pytest.approx(2.0, rel=0.02)
     assert math.isfinite(rq.y.max_peak_to_peak) and rq.y.max_peak_to_peak > 0
     assert left == [], left
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warning(
+    ros_env_for, tmp_path, rclpy_node
+):
+    """``controller:=lqr`` as the launch file starts it: the whole trip rides the active guide, every
+    sample answered, the analyser reports the run without an active-guide warning, and the recorder
+    keeps the guide topics."""
+    from hsehv_msgs.msg import CarState, RideQuality
+
+    from hsehv_bringup.graph import Graph
+    from hsehv_ros.qos import STREAM_QOS
+
+    results: list = []
+    states: list = []
+    rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
+    rclpy_node.create_subscription(CarState, '/car/state', states.append, STREAM_QOS)
+    args = {'time_scale': '20', 'travel': '10', 'speed': '2', 'controller': 'lqr', 'record': 'true',
+            'bag': str(tmp_path / 'bag'), 'wait_timeout': '120'}
+    nodes = by_exe(plan(args, default_car=DEFAULT_CAR))
+    with Graph(log_dir=tmp_path / 'logs', env=ros_env_for) as graph:
+        for exe in ('simulator', 'guide_controller', 'analyser', 'recorder', 'rail_profile'):
+            graph.start_spec(nodes[exe])
+        assert rclpy_node.spin_until(lambda: results, 300.0), '\n'.join(
+            n.log.read_text()[-1500:] for n in graph.nodes
+        )
+        left = graph.stop_all()
+    rq = results[0]
+    assert rq.distance == pytest.approx(10.0, rel=0.02)
+    assert not [w for w in rq.warnings if 'active guide' in w], rq.warnings
+    blocks = [s for s in states if len(s.trip_time)]
+    assert blocks and all(s.active for s in blocks)
+    assert sum(s.force_missing for s in blocks) == 0
+    assert left == [], left
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / 'bag']) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    n = sum(len(s.trip_time) for s in blocks)
+    assert topics['/guide/sensors'] == topics['/guide/force'] == n
