@@ -29,7 +29,7 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
         env=env,
         capture_output=True,
         text=True,
-        timeout=400,
+        timeout=900,
     )
     assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
     summary = json.loads((out / 'summary.json').read_text())
@@ -92,10 +92,25 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     assert 'A realistic case' in report
     for bag in ride['bags']:
         assert (out / bag / 'metadata.yaml').is_file()
+    # the third case: the same car with active guides, in lockstep through the graph
+    active = summary['active']
+    t = active['table']
+    assert list(t) == ['none', 'skyhook', 'lqr', 'lqr_map']
+    assert active['design']['k'] == ride['identified']['k_n_m']  # designed for the identified car
+    assert t['none']['force_peak_n'] == 0.0
+    for name in ('skyhook', 'lqr', 'lqr_map'):
+        assert t[name]['a95_mg'] < t['none']['a95_mg'], name
+        assert 0.0 < t[name]['command_peak_n'] <= 300.0
+    assert t['lqr']['a95_reduction'] > 0.5
+    for fig in ('active_vibration_height.png', 'active_forces.png'):
+        assert (out / 'figures' / fig).stat().st_size > 10_000
+    assert 'Active guides in the ROS graph' in report
+    for bag in active['bags']:
+        assert (out / bag / 'metadata.yaml').is_file()
     # the graph can run again right away in the same place
     again = subprocess.run(
         [str(study), '--out', str(out), '--generations', '10', '--time-scale', '3', '--travel', '70',
-         '--no-ride'],
+         '--no-ride', '--no-active'],
         env=env,
         capture_output=True,
         text=True,

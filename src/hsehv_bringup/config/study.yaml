@@ -42,3 +42,9 @@ ride:                       # the realistic case (ride_case.py, docs/identificat
   noise_mg: 0.5             # sensor noise per axis [mg rms]
   seed: 3                   # rail and noise seed
   diagnose_modes: false     # the diagnosis' output-only modal fit (slow); the modes come from ~/identify
+active:                     # the third case (active_case.py, docs/control.md): the ride case car with active guides, in lockstep through the ROS graph
+  enabled: true
+  start_height: 80.0        # mass-centre height where the section starts [m] (the section off line begins at 100 m)
+  length: 28.0              # constant-speed section ridden [m]
+  speed: 7.0                # [m/s]
+  controllers: [none, skyhook, lqr, lqr_map]   # none first: its recorded sensors give lqr_map its rail map

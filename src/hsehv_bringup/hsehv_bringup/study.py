@@ -358,6 +358,13 @@ def study(out: Path, settings: dict) -> dict:
             summary['ride'] = ride_case.run(client, out, settings)
             with open(out / 'report.md', 'a') as report:
                 report.write('\n' + ride_case.report_section(summary['ride']))
+        if settings.get('active', {}).get('enabled', False):
+            from . import active_case
+
+            identified = summary.get('ride', {}).get('identified')
+            summary['active'] = active_case.run(client, graph, out, settings, identified)
+            with open(out / 'report.md', 'a') as report:
+                report.write('\n' + active_case.report_section(summary['active']))
     finally:
         if client is not None:
             client.close()
@@ -391,11 +398,18 @@ def main(argv: list[str] | None = None) -> int:
         action='store_true',
         help='skip the realistic case (ride, diagnose, identify, optimise from the ride)',
     )
+    ap.add_argument(
+        '--no-active',
+        action='store_true',
+        help='skip the active-guide case (the ride case car with guide controllers, in lockstep)',
+    )
     args = ap.parse_args(argv)
     try:
         settings = load_settings(args.config)
         if args.no_ride and 'ride' in settings:
             settings['ride']['enabled'] = False
+        if args.no_active and 'active' in settings:
+            settings['active']['enabled'] = False
         if args.generations:
             settings['optimise']['generations'] = args.generations
         if args.time_scale:
