@@ -201,6 +201,7 @@ def run(client, graph, out: Path, settings: dict, identified: dict | None) -> di
         table[controller] = {
             'a95_mg': fig.a95 / MG,
             'max_pkpk_mg': fig.max_pkpk / MG,
+            'cycles': int(fig.cycles),
             'force_peak_n': float(np.max(fig.force_peak)),
             'force_rms_n': float(np.max(fig.force_rms)),
             'command_peak_n': float(np.max(np.abs(d['commands']))) if d['commands'].size else 0.0,
@@ -297,17 +298,22 @@ def report_section(summary: dict) -> str:
             "ride's recorded sensors."
         ),
         '',
-        '| | Wd A95 [mg] | max pk-pk [mg] | A95 vs passive | peak force [N] | rms force [N] '
+        '| | Wd A95 [mg] | max pk-pk [mg] (pk-pk values) | A95 vs passive | peak force [N] | rms force [N] '
         '| lockstep [round trips/s] |',
         '|---|---|---|---|---|---|---|',
     ]
     for controller, row in t.items():
+        cut = 'reference' if controller == 'none' else f'{-100 * row["a95_reduction"]:+.0f} %'
         lines.append(
-            f'| {NAMES[controller]} | {row["a95_mg"]:.2f} | {row["max_pkpk_mg"]:.2f} | '
-            f'{-100 * row["a95_reduction"]:+.0f} % | {row["force_peak_n"]:.0f} | {row["force_rms_n"]:.0f} | '
+            f'| {NAMES[controller]} | {row["a95_mg"]:.2f} | {row["max_pkpk_mg"]:.2f} ({row["cycles"]}) | '
+            f'{cut} | '
+            f'{row["force_peak_n"]:.0f} | {row["force_rms_n"]:.0f} | '
             f'{row["round_trips_per_s"]:.0f} |'
         )
     lines += [
+        '',
+        'The figures are taken after the first second of each ride (the controllers settling), over 3 s: '
+        'a few peak-to-peak values, so A95 is close to the maximum.',
         '',
         '![vibration against height, passive and active](figures/active_vibration_height.png)',
         '',
