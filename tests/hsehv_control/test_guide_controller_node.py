@@ -187,8 +187,9 @@ def test_closed_loop_ride_through_the_graph_equals_the_in_process_evaluation(sta
     assert graph.a95 == pytest.approx(ref.active.a95, rel=0.01)
     assert graph.max_pkpk == pytest.approx(ref.active.max_pkpk, rel=0.01)
     np.testing.assert_allclose(ride.force, ref.active_ride.force, rtol=0, atol=1e-6)
-    # and the active ride cuts the passive one
-    assert 1.0 - graph.a95 / ref.passive.a95 >= 0.5, (graph.a95, ref.passive.a95)
+    # and the active ride cuts the passive one by the bar
+    assert 1.0 - graph.a95 / ref.passive.a95 >= 0.70, (graph.a95, ref.passive.a95)
+    assert 1.0 - graph.max_pkpk / ref.passive.max_pkpk >= 0.60, (graph.max_pkpk, ref.passive.max_pkpk)
     assert np.max(np.abs(ride.force)) <= 300.0
     for node in (rail, ctl, sim):
         assert node.stop() == 0
