@@ -29,10 +29,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from hsehv_analysis import MG
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S
 from hsehv_sim.car import KLK2_RATED_SPEED, CarParameters
 from hsehv_sim.rail import FRA_CLASS6_ALIGNMENT, FRA_CLASS6_CUTOFF, FRA_K_FACTOR
-from hsehv_sim.ride import G
 from hsehv_sim.sensors import (
     DEFAULT_ATHETA_NOISE,
     DEFAULT_AY_NOISE,
@@ -49,8 +49,6 @@ __all__ = ['CONTROLLERS', 'Controller', 'ControllerError', 'SensorReading', 'mak
 
 CONTROLLERS = ('none', 'skyhook', 'lqr', 'map', 'lqr_map')
 """Controller names, in order of the figures."""
-MG = 1.0e-3 * G
-"""One milli-g [m/s^2]."""
 
 
 class Controller:
@@ -134,19 +132,6 @@ class Skyhook(Controller):
     """``gain``: skyhook damping per shoe [N s/m] (negative: 0.7 of critical on the car's
     translation, sqrt(k m) 0.7); ``highpass_hz``: corner of the leaky integration [Hz]."""
 
-    def __init__(self, **kw) -> None:
-        opts = dict(kw.get('options') or {})
-        if 'gain' in opts:
-            g = opts['gain']
-            try:
-                bad = not math.isfinite(float(g)) or float(g) < 0.0
-            except (TypeError, ValueError):
-                bad = True
-            if bad:
-                msg = f'skyhook: option gain must be finite and >= 0, got {g!r}'
-                raise ControllerError(msg)
-        super().__init__(**kw)
-
     def design(self) -> None:
         car = self.car
         gain = self.options['gain']
@@ -160,7 +145,10 @@ class Skyhook(Controller):
         self.vel = np.zeros(2)
 
     def step(self, reading: SensorReading) -> np.ndarray:
-        self.vel = self.leak * self.vel + self.dt * np.array([reading.ay, reading.atheta])
+        acc = np.array([reading.ay, reading.atheta], dtype=float)
+        if not np.all(np.isfinite(acc)):  # a bad sample: coast on the estimate
+            acc = np.zeros(2)
+        self.vel = self.leak * self.vel + self.dt * acc
         v_shoe = self.vel[0] - self.offsets * self.vel[1]
         return self.clip(-self.gain * v_shoe)
 
@@ -184,12 +172,12 @@ class MapFeedforward(Controller):
 
     def feedforward(self, reading: SensorReading) -> np.ndarray:
         h = reading.car_height + reading.car_speed * self.options['preview_s']
-        u = self.rail_map.at(h)
-        v = self.rail_map.rate(h, reading.car_speed)
+        u, v = self.rail_map.at_rate(h, reading.car_speed)
         return -self.options['map_gain'] * (self.car.k * u + self.car.c * v)
 
     def step(self, reading: SensorReading) -> np.ndarray:
-        return self.clip(self.feedforward(reading))
+        f = self.feedforward(reading)
+        return self.clip(f) if np.all(np.isfinite(f)) else np.zeros(4)
 
 
 class LQG(Controller):
@@ -342,48 +330,48 @@ class LQG(Controller):
             )
             raise ControllerError(msg)
         self.spectral_radius = max(rho_c, rho_e)
-        self.phi, self.gam, self.cm, self.dm, self.kal = phi, gam, cm, dm, kal
-        self.gain_x = gain[:, :n]
-        self.gain_f = gain[:, n : n + 4]
-        self.gain_d = gain[:, n + 4 :]
+        self.cm, self.dm, self.kal = cm, dm, kal
+        # the whole controller on the augmented state X = [x, f_prev, delay line]: measurement
+        # update X += K_aug (meas - H_aug X), command -gain X, prediction X = aa X + ba c
+        self.h_aug = np.zeros((6, na))
+        self.h_aug[:, :n] = cm
+        self.h_aug[:, n : n + 4] = dm
+        self.k_aug = np.zeros((na, 6))
+        self.k_aug[:n, :] = kal
+        self.gain = gain
+        self.aa, self.ba = aa, ba
         self.delay = d
-        self.pole = pole
         self.n = n
+        self.na = na
         if self.uses_map:
             MapFeedforward.design(self)
 
     def reset(self) -> None:
-        self.x = np.zeros(self.n)  # prediction x[n | n-1]
-        self.f_prev = np.zeros(4)
-        self.line = np.zeros(4 * self.delay)  # c[n-1], ..., c[n-d]
+        self.x = np.zeros(self.na)  # prediction X[n | n-1]
         self.started = False
 
     def step(self, reading: SensorReading) -> np.ndarray:
         gap = np.asarray(reading.gap, dtype=float)
-        ff = np.zeros(4)
+        ff = None
         if self.uses_map:
             gap = gap - self.rail_map.at(reading.car_height)
             ff = MapFeedforward.feedforward(self, reading)
-        meas = np.concatenate([[reading.ay, reading.atheta], gap])
+        meas = np.array([reading.ay, reading.atheta, gap[0], gap[1], gap[2], gap[3]])
+        if not math.isfinite(float(meas @ meas)) or (ff is not None and not math.isfinite(float(ff @ ff))):
+            # a bad sample (a sensor or the drive out): predict without it, no feedforward
+            meas = self.h_aug @ self.x
+            ff = None if ff is None else np.zeros(4)
         if not self.started:
             # first sample: start the estimate from the gaps (rail at the shoes, car centred)
             self.x[4:8] = gap
             self.started = True
-        innov = meas - self.cm @ self.x - self.dm @ self.f_prev
-        xf = self.x + self.kal @ innov
-        fb = -(self.gain_x @ xf + self.gain_f @ self.f_prev + self.gain_d @ self.line)
-        cmd = self.clip(fb + ff)
-        c_model = self.clip(fb) if self.uses_map else cmd
-        # what the actuator will do with the feedback part (the model's input)
-        if self.delay:
-            c_in = self.line[4 * (self.delay - 1) :]
-            self.line = np.concatenate([c_model, self.line[:-4]])
-        else:
-            c_in = c_model
-        f_now = self.pole * self.f_prev + (1.0 - self.pole) * c_in
-        self.x = self.phi @ xf + self.gam @ f_now
-        self.f_prev = f_now
-        return cmd
+        xf = self.x + self.k_aug @ (meas - self.h_aug @ self.x)
+        fb = -(self.gain @ xf)
+        # the model's input is the feedback part, clipped (the feedforward cancels the mapped rail,
+        # which is not in the model)
+        fb_clipped = self.clip(fb)
+        self.x = self.aa @ xf + self.ba @ fb_clipped
+        return fb_clipped if ff is None else self.clip(fb + ff)
 
 
 class LQGMap(LQG):
