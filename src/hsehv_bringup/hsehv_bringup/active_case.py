@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-MG = 9.80665e-3
+from hsehv_analysis import MG
+
 CONTROLLERS = ('none', 'skyhook', 'lqr', 'lqr_map')
 NAMES = {'none': 'passive', 'skyhook': 'skyhook', 'lqr': 'LQR (LQG)', 'lqr_map': 'LQR + rail map'}
 
