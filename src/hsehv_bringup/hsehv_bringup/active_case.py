@@ -104,6 +104,17 @@ def _ride(
         output=str(bag),
         storage='mcap',
     )
+    node = client.node
+    client.wait_for(
+        lambda: (
+            node.count_subscribers('/car/state') >= 3
+            and node.count_subscribers('/guide/sensors') >= 2
+            and node.count_subscribers('/guide/force') >= 2
+        ),
+        120.0,
+        f'the recorder and the guide controller of the {name} ride to subscribe',
+    )
+    time.sleep(2.0)  # let both ends of every new pair match before the first sample (as run_trip does)
     client.states.clear()
     speed, length = float(acfg['speed']), float(acfg['length'])
     rail = graph.start(
@@ -130,7 +141,8 @@ def _ride(
     n = data['t'].size
     if data['missing'] or data['height'].size != n:
         raise StudyError(
-            f'{name}: {data["missing"]} of {n} samples unanswered, {data["height"].size} sensor readings'
+            f'{name}: {data["missing"]} of {n} samples unanswered, {data["height"].size} sensor readings '
+            f'recorded for {n} states ({sum(len(s.trip_time) for s in client.states)} states seen live)'
         )
     data['bag'] = bag
     data['wall_s'] = wall
