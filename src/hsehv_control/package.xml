@@ -8,6 +8,9 @@
   <license>Apache-2.0</license>
 
   <exec_depend>hsehv_core</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>hsehv_ros</exec_depend>
+  <exec_depend>hsehv_msgs</exec_depend>
   <exec_depend>hsehv_sim</exec_depend>
   <exec_depend>hsehv_analysis</exec_depend>
   <exec_depend>hsehv_opt</exec_depend>

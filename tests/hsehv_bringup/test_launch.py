@@ -70,9 +70,36 @@ def test_plan_arguments_integer_time_scale_record_and_car_file(tmp_path):
     )
 
 
+def test_plan_controller_starts_the_guide_controller_and_sets_the_simulator_active(tmp_path):
+    car = tmp_path / 'car.yaml'
+    car.write_text('simulator:\n  ros__parameters:\n    m: 2000.0\n    J: 9000\n    l1: 3.0\n    l2: 3.5\n')
+    nodes = plan({'controller': 'lqr', 'record': 'true', 'car': str(car)}, default_car=DEFAULT_CAR)
+    assert [n.executable for n in nodes] == [
+        'simulator', 'guide_controller', 'analyser', 'recorder', 'optimiser', 'rail_profile'
+    ]
+    nodes = by_exe(nodes)
+    assert nodes['simulator'].parameters == [str(car), {'active': True}]
+    ctl = nodes['guide_controller']
+    assert ctl.package == 'hsehv_control'
+    assert merged(ctl) == {'controller': 'lqr', 'm': 2000.0, 'J': 9000.0, 'k': 100000.0, 'c': 1000.0,
+                           'l1': 3.0, 'l2': 3.5, 'load': 0.0}
+    assert merged(nodes['analyser'])['guide_state_topic'] == 'car/state'
+    assert merged(nodes['recorder'])['topics'] == ['car/imu', 'car/state', 'guide/sensors', 'guide/force']
+    rail = merged(nodes['rail_profile'])
+    # the analyser's car/state subscription is one more; the first trip waits for the controller too
+    assert rail['wait_for'] == ['shoe_excitation=1', 'car/imu=2', 'car/state=2', 'guide/sensors=1']
+    passive = by_exe(plan({'controller': 'none'}, default_car=DEFAULT_CAR))
+    assert 'guide_controller' in passive and merged(passive['guide_controller'])['controller'] == 'none'
+    assert 'guide_controller' not in by_exe(plan({}, default_car=DEFAULT_CAR))
+    mapped = by_exe(plan({'controller': 'lqr_map', 'rail_map': '/maps/rail.csv'}, default_car=DEFAULT_CAR))
+    assert merged(mapped['guide_controller'])['rail_map'] == '/maps/rail.csv'
+
+
 @pytest.mark.parametrize(
     ('args', 'needle'),
     [
+        ({'controller': 'pid'}, 'controller:='),
+        ({'controller': 'map'}, 'rail_map:='),
         ({'time_scale': 'fast'}, 'time_scale'),
         ({'time_scale': '0'}, 'outside'),
         ({'travel': 'nan'}, 'travel'),
@@ -127,3 +154,45 @@ def test_rail_profile_first_analyser_two_seconds_later_still_gets_a_whole_first_
     assert rq.v_max == pytest.approx(2.0, rel=0.02)
     assert math.isfinite(rq.y.max_peak_to_peak) and rq.y.max_peak_to_peak > 0
     assert left == [], left
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warning(
+    ros_env_for, tmp_path, rclpy_node
+):
+    """``controller:=lqr`` as the launch file starts it: the whole trip rides the active guide, every
+    sample answered, the analyser reports the run without an active-guide warning, and the recorder
+    keeps the guide topics."""
+    from hsehv_msgs.msg import CarState, RideQuality
+
+    from hsehv_bringup.graph import Graph
+    from hsehv_ros.qos import STREAM_QOS
+
+    results: list = []
+    states: list = []
+    rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
+    rclpy_node.create_subscription(CarState, '/car/state', states.append, STREAM_QOS)
+    args = {'time_scale': '20', 'travel': '10', 'speed': '2', 'controller': 'lqr', 'record': 'true',
+            'bag': str(tmp_path / 'bag'), 'wait_timeout': '120'}
+    nodes = by_exe(plan(args, default_car=DEFAULT_CAR))
+    with Graph(log_dir=tmp_path / 'logs', env=ros_env_for) as graph:
+        for exe in ('simulator', 'guide_controller', 'analyser', 'recorder', 'rail_profile'):
+            graph.start_spec(nodes[exe])
+        assert rclpy_node.spin_until(lambda: results, 300.0), '\n'.join(
+            n.log.read_text()[-1500:] for n in graph.nodes
+        )
+        left = graph.stop_all()
+    rq = results[0]
+    assert rq.distance == pytest.approx(10.0, rel=0.02)
+    assert not [w for w in rq.warnings if 'active guide' in w], rq.warnings
+    blocks = [s for s in states if len(s.trip_time)]
+    assert blocks and all(s.active for s in blocks)
+    assert sum(s.force_missing for s in blocks) == 0
+    assert left == [], left
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / 'bag']) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    n = sum(len(s.trip_time) for s in blocks)
+    assert topics['/guide/sensors'] == topics['/guide/force'] == n
