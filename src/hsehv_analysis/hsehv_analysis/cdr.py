@@ -12,6 +12,7 @@ from __future__ import annotations
 import struct
 import weakref
 from dataclasses import dataclass
+from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -97,61 +98,100 @@ def extract(msgtype: str, msg: Any) -> tuple[int, float, float, float]:
     raise UnsupportedFormatError(msg_)
 
 
-def _frame_len(raw: bytes, encoding: Encoding) -> int | None:
-    """The frame_id length of a raw message, or None if it is not a little-endian fixed-layout candidate."""
-    if len(raw) < _FRAME_AT + 4:
-        return None
+def _gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
+    """The ``dtype`` value of ``width`` bytes at each position of ``pos`` in ``buf``."""
+    return buf[pos[:, None] + np.arange(width)].view(dtype)[:, 0]
+
+
+def _frame_lens(
+    buf: npt.NDArray[np.uint8], starts: npt.NDArray[np.int64], sizes: npt.NDArray[np.int64], encoding: Encoding
+) -> npt.NDArray[np.int64]:
+    """The frame_id length of every message, or -1 where it is not a little-endian fixed-layout candidate."""
+    out = np.full(starts.size, -1, dtype=np.int64)
+    cand = np.flatnonzero(sizes >= _FRAME_AT + 4)
     if encoding == 'cdr':
-        if raw[1] != 1:  # big-endian or unknown CDR encapsulation
-            return None
-        n = int.from_bytes(raw[_FRAME_AT : _FRAME_AT + 4], 'little') - 1
-    else:
-        n = int.from_bytes(raw[_FRAME_AT : _FRAME_AT + 4], 'little')
-    return n if 0 <= n < 4096 else None
+        cand = cand[buf[starts[cand] + 1] == 1]  # little-endian CDR only
+    n = _gather(buf, starts[cand] + _FRAME_AT, 4, '<u4').astype(np.int64)
+    if encoding == 'cdr':
+        n -= 1
+    ok = (n >= 0) & (n < 4096)
+    out[cand[ok]] = n[ok]
+    return out
 
 
-def decode_batch(
+def decode_at(
     msgtype: str,
-    raws: list[bytes],
+    buf: npt.NDArray[np.uint8],
+    starts: npt.NDArray[np.int64],
+    sizes: npt.NDArray[np.int64],
     *,
     store: Typestore | None = None,
     encoding: Encoding = 'cdr',
 ) -> tuple[npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_]]:
-    """Decode serialised Imu or AccelStamped messages.
+    """Decode the Imu or AccelStamped messages at ``buf[starts[i]:starts[i] + sizes[i]]``.
 
-    Returns stamps [ns], an (n, 3) array of x, y, z [m/s^2] and the mask of malformed messages.
+    Messages of one size and frame_id length that match their :func:`layout` are read at fixed
+    offsets, all at once; any other goes through the typestore's deserialiser (a failure marks it
+    malformed). Returns stamps [ns], an (n, 3) array of x, y, z [m/s^2] and the malformed mask.
     """
     store = store if store is not None else typestore()
-    out_t = np.zeros(len(raws), dtype=np.int64)
-    out = np.zeros((len(raws), 3))
-    bad = np.zeros(len(raws), dtype=bool)
-    groups: dict[tuple[int, int], list[int]] = {}
-    for i, raw in enumerate(raws):
-        flen = _frame_len(raw, encoding)
-        groups.setdefault((len(raw), flen) if flen is not None else (-1, -1), []).append(i)
-    deserialize = store.deserialize_ros1 if encoding == 'ros1' else store.deserialize_cdr
-    for (size, flen), idx in groups.items():
-        lay = layout(msgtype, flen, store=store, encoding=encoding) if size >= 0 else None
-        if lay is not None and lay.size == size:
-            arr = np.frombuffer(b''.join(raws[i] for i in idx), dtype=np.uint8).reshape(len(idx), size)
-            sec = np.ascontiguousarray(arr[:, lay.sec : lay.sec + 4]).view('<i4')[:, 0].astype(np.int64)
-            nsec = np.ascontiguousarray(arr[:, lay.nsec : lay.nsec + 4]).view('<u4')[:, 0].astype(np.int64)
-            sel = np.asarray(idx)
-            out_t[sel] = sec * 1_000_000_000 + nsec
-            for k, off in enumerate(lay.xyz):
-                out[sel, k] = (
-                    0.0 if off is None else np.ascontiguousarray(arr[:, off : off + 8]).view('<f8')[:, 0]
-                )
+    m = starts.size
+    out_t = np.zeros(m, dtype=np.int64)
+    out = np.zeros((m, 3))
+    bad = np.zeros(m, dtype=bool)
+    if m == 0:
+        return out_t, out, bad
+    flen = _frame_lens(buf, starts, sizes, encoding)
+    slow: list[int] = list(np.flatnonzero(flen < 0))
+    keys = sizes * 4096 + flen
+    fixed = np.flatnonzero(flen >= 0)
+    for key in np.unique(keys[fixed]):
+        sel = fixed[keys[fixed] == key]
+        size, fl = int(key) // 4096, int(key) % 4096
+        lay = layout(msgtype, fl, store=store, encoding=encoding)
+        if lay.size != size:
+            slow.extend(sel)
             continue
-        for i in idx:
+        at = starts[sel]
+        sec = _gather(buf, at + lay.sec, 4, '<i4').astype(np.int64)
+        nsec = _gather(buf, at + lay.nsec, 4, '<u4').astype(np.int64)
+        out_t[sel] = sec * 1_000_000_000 + nsec
+        for k, off in enumerate(lay.xyz):
+            out[sel, k] = 0.0 if off is None else _gather(buf, at + off, 8, '<f8')
+    if slow:
+        deserialize = store.deserialize_ros1 if encoding == 'ros1' else store.deserialize_cdr
+        for i in sorted(int(j) for j in slow):
+            raw = buf[starts[i] : starts[i] + sizes[i]].tobytes()
             try:
-                ns, x, y, z = extract(msgtype, deserialize(raws[i], msgtype))
+                ns, x, y, z = extract(msgtype, deserialize(raw, msgtype))
             except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
                 bad[i] = True
                 continue
             out_t[i] = ns
             out[i] = (x, y, z)
     return out_t, out, bad
+
+
+def joined(raws: Sequence[bytes]) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Messages as one buffer, their start offsets and sizes (the arguments of :func:`decode_at`)."""
+    sizes = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
+    starts = np.cumsum(sizes) - sizes
+    return np.frombuffer(b''.join(raws), dtype=np.uint8), starts, sizes
+
+
+def decode_batch(
+    msgtype: str,
+    raws: Sequence[bytes],
+    *,
+    store: Typestore | None = None,
+    encoding: Encoding = 'cdr',
+) -> tuple[npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_]]:
+    """Decode serialised Imu or AccelStamped messages (:func:`decode_at` of the joined messages).
+
+    Returns stamps [ns], an (n, 3) array of x, y, z [m/s^2] and the mask of malformed messages.
+    """
+    buf, starts, sizes = joined(raws)
+    return decode_at(msgtype, buf, starts, sizes, store=store, encoding=encoding)
 
 
 def decode_carstate(
