@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import struct
 import weakref
-from dataclasses import dataclass
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -104,7 +104,10 @@ def _gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, 
 
 
 def _frame_lens(
-    buf: npt.NDArray[np.uint8], starts: npt.NDArray[np.int64], sizes: npt.NDArray[np.int64], encoding: Encoding
+    buf: npt.NDArray[np.uint8],
+    starts: npt.NDArray[np.int64],
+    sizes: npt.NDArray[np.int64],
+    encoding: Encoding,
 ) -> npt.NDArray[np.int64]:
     """The frame_id length of every message, or -1 where it is not a little-endian fixed-layout candidate."""
     out = np.full(starts.size, -1, dtype=np.int64)
@@ -172,7 +175,9 @@ def decode_at(
     return out_t, out, bad
 
 
-def joined(raws: Sequence[bytes]) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+def joined(
+    raws: Sequence[bytes],
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     """Messages as one buffer, their start offsets and sizes (the arguments of :func:`decode_at`)."""
     sizes = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
     starts = np.cumsum(sizes) - sizes
@@ -194,31 +199,304 @@ def decode_batch(
     return decode_at(msgtype, buf, starts, sizes, store=store, encoding=encoding)
 
 
+@dataclass(frozen=True)
+class CarStateLayout:
+    """Fixed layout of CarState blocks of one sample count and frame_id length: size and byte offsets."""
+
+    size: int
+    offsets: dict[str, int]
+    lengths: tuple[int, ...]
+    """Byte offsets of the length of every array (all hold the block's sample count)."""
+
+
+_CS_LAYOUTS: weakref.WeakKeyDictionary[Typestore, dict[tuple[int, int], CarStateLayout | None]] = (
+    weakref.WeakKeyDictionary()
+)
+_CS_ARRAYS = (
+    'trip_time',
+    'y',
+    'theta',
+    'y_dot',
+    'theta_dot',
+    'y_ddot',
+    'theta_ddot',
+    'floor_acceleration',
+    'car_speed',
+    'car_acceleration',
+)
+
+
+def _carstate_layout(n: int, frame_len: int, store: Typestore) -> CarStateLayout | None:
+    """Byte offsets of the CarState fields for blocks of n samples and one frame_id length, or None.
+
+    None when ``store`` has no CarState or one of other fields (an older definition) than this layout
+    knows: such blocks go through the typestore's deserialiser.
+    """
+    cache = _CS_LAYOUTS.setdefault(store, {})
+    key = (n, frame_len)
+    if key not in cache:
+        cache[key] = _find_carstate_layout(n, frame_len, store)
+    return cache[key]
+
+
+def _find_carstate_layout(n: int, frame_len: int, store: Typestore) -> CarStateLayout | None:
+    if CARSTATE not in store.types:
+        return None
+    T = store.types
+    # distinct sentinels, so that every field is found once in the serialised bytes
+    names = ('dt', 'floor_point_offset', *_CS_ARRAYS)
+    sent = {name: 1.0e-300 * (k + 1) + 1.1e-310 for k, name in enumerate(names)}
+    arrays = {name: np.full(max(n, 1), sent[name])[:n] for name in _CS_ARRAYS}
+    try:
+        msg = T[CARSTATE](
+            header=T['std_msgs/msg/Header'](
+                stamp=T['builtin_interfaces/msg/Time'](sec=0x5A5A5A51, nanosec=0x3A5A5A52),
+                frame_id='f' * frame_len,
+            ),
+            trip=0x4B4B4B41,
+            trip_id=0x3C3C3C3C3C3C3C31,
+            trip_samples=0x3C3C3C3C3C3C3C32,
+            first_sequence=0x3C3C3C3C3C3C3C33,
+            dt=sent['dt'],
+            floor_point_offset=sent['floor_point_offset'],
+            trip_end=True,
+            **arrays,
+        )
+        raw = bytes(store.serialize_cdr(msg, CARSTATE))
+    except Exception:  # noqa: BLE001 - a CarState of other fields: no fixed layout
+        return None
+    patterns = {
+        'sec': struct.pack('<i', 0x5A5A5A51),
+        'nsec': struct.pack('<I', 0x3A5A5A52),
+        'trip_id': struct.pack('<Q', 0x3C3C3C3C3C3C3C31),
+        'trip_samples': struct.pack('<Q', 0x3C3C3C3C3C3C3C32),
+        'first_sequence': struct.pack('<Q', 0x3C3C3C3C3C3C3C33),
+        'dt': struct.pack('<d', sent['dt']),
+    }
+    if n:
+        patterns.update({name: struct.pack('<d', sent[name]) for name in _CS_ARRAYS})
+    offsets = {}
+    for name, pat in patterns.items():
+        i = raw.find(pat)
+        # a scalar must appear once; an array's first element is where the array starts
+        if i < 0 or (name not in _CS_ARRAYS and raw.find(pat, i + 1) >= 0):
+            return None
+        offsets[name] = i
+    lengths = []
+    if n:  # each array's length precedes it, directly or before the padding to 8 bytes
+        count = struct.pack('<I', n)
+        for name in _CS_ARRAYS:
+            o = offsets[name]
+            at = o - 4 if raw[o - 4 : o] == count else o - 8 if raw[o - 8 : o - 4] == count else -1
+            if at < 0:  # not found: the layout cannot be verified (the bag reader deserialises)
+                lengths = []
+                break
+            lengths.append(at)
+    return CarStateLayout(len(raw), offsets, tuple(lengths))
+
+
+def _block_shape(raw: bytes) -> tuple[int, int]:
+    """(samples, frame_id length) of a little-endian CDR CarState, or (-1, -1)."""
+    if len(raw) < 16 or raw[1] != 1:
+        return -1, -1
+    flen = int.from_bytes(raw[12:16], 'little') - 1
+    if not 0 <= flen < 4096:
+        return -1, -1
+    # after the frame_id: trip (u32), then u64 fields aligned to 8 (CDR offsets count from byte 4)
+    pos = 16 + flen + 1
+    pos = 4 + ((pos - 4 + 3) // 4) * 4 + 4
+    pos = 4 + ((pos - 4 + 7) // 8) * 8 + 8 * 3 + 8 * 2
+    if len(raw) < pos + 4:
+        return -1, -1
+    return int.from_bytes(raw[pos : pos + 4], 'little'), flen
+
+
+@dataclass
+class CarStateBatch:
+    """Decoded CarState blocks, one row per block (stamps of the blocks' first samples)."""
+
+    stamp: npt.NDArray[np.int64]
+    """Header stamps [ns]."""
+    dt: FloatArray
+    """Sample periods [s]."""
+    trip_id: npt.NDArray[np.uint64]
+    trip_samples: npt.NDArray[np.uint64]
+    first_sequence: npt.NDArray[np.uint64]
+    y: list[FloatArray]
+    """floor_acceleration of each block [m/s^2]."""
+    z: list[FloatArray]
+    """car_acceleration of each block [m/s^2]."""
+    malformed: int
+
+
+def _utf8(data: bytes) -> bool:
+    try:
+        data.decode()
+    except UnicodeDecodeError:
+        return False
+    return True
+
+
+def _carstate_fixed(
+    raws: Sequence[bytes], store: Typestore, *, verify: bool
+) -> tuple[dict[str, Any], list[int]]:
+    """The blocks of ``raws`` that fit a fixed layout, decoded at once: their fields, and the others' indices.
+
+    ``verify``: a block is taken only if every array's length is its sample count (else a block of
+    unequal arrays whose sizes add up would be read at the wrong offsets); n = 0 blocks are left over.
+    """
+    m = len(raws)
+    got: dict[str, Any] = {
+        'stamp': np.zeros(m, dtype=np.int64),
+        'dt': np.zeros(m),
+        'trip_id': np.zeros(m, dtype=np.uint64),
+        'trip_samples': np.zeros(m, dtype=np.uint64),
+        'first_sequence': np.zeros(m, dtype=np.uint64),
+        'y': [None] * m,
+        'z': [None] * m,
+    }
+    rest: list[int] = []
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for i, raw in enumerate(raws):
+        n, flen = _block_shape(raw)
+        groups.setdefault((len(raw), flen, n), []).append(i)
+    for (size, flen, n), idx in groups.items():
+        lay = _carstate_layout(n, flen, store) if n >= 0 and flen >= 0 else None
+        if lay is None or lay.size != size or (verify and not lay.lengths):
+            rest.extend(idx)
+            continue
+        arr = np.frombuffer(b''.join(raws[i] for i in idx), dtype=np.uint8).reshape(len(idx), size)
+        if verify:  # and the frame_id decodes, as the deserialiser would check
+            frames = {bytes(f) for f in arr[:, 16 : 16 + flen]}
+            if not all(_utf8(f) for f in frames):
+                rest.extend(idx)
+                continue
+            counts = np.stack([np.ascontiguousarray(arr[:, o : o + 4]).view('<u4')[:, 0]
+                               for o in lay.lengths])
+            fits = np.all(counts == n, axis=0)
+            if not fits.all():
+                rest.extend(i for i, f in zip(idx, fits) if not f)
+                idx = [i for i, f in zip(idx, fits) if f]
+                arr = arr[fits]
+                if not idx:
+                    continue
+        sel = np.asarray(idx)
+        o = lay.offsets
+
+        def col(
+            name: str, dtype: str, width: int, arr: npt.NDArray[np.uint8] = arr, o: dict = o
+        ) -> npt.NDArray:
+            return np.ascontiguousarray(arr[:, o[name] : o[name] + width]).view(dtype)[:, 0]
+
+        sec, nsec = col('sec', '<i4', 4).astype(np.int64), col('nsec', '<u4', 4).astype(np.int64)
+        got['stamp'][sel] = sec * 1_000_000_000 + nsec
+        got['dt'][sel] = col('dt', '<f8', 8)
+        got['trip_id'][sel] = col('trip_id', '<u8', 8)
+        got['trip_samples'][sel] = col('trip_samples', '<u8', 8)
+        got['first_sequence'][sel] = col('first_sequence', '<u8', 8)
+        if n:
+            fo, co = o['floor_acceleration'], o['car_acceleration']
+            fa = np.ascontiguousarray(arr[:, fo : fo + 8 * n]).view('<f8')
+            ca = np.ascontiguousarray(arr[:, co : co + 8 * n]).view('<f8')
+        for r, i in enumerate(idx):
+            got['y'][i] = fa[r].astype(np.float64) if n else np.zeros(0)
+            got['z'][i] = ca[r].astype(np.float64) if n else np.zeros(0)
+    return got, rest
+
+
+def decode_carstate_blocks(raws: Sequence[bytes], *, store: Typestore | None = None) -> CarStateBatch:
+    """Decode raw CDR CarState blocks: numpy at fixed offsets for blocks of one size, else rosbags.
+
+    ``store``: the typestore of the blocks' definition (:func:`~hsehv_analysis.typestore.typestore`
+    when None, as live).
+    """
+    ts = store if store is not None else typestore()
+    m = len(raws)
+    got, rest = _carstate_fixed(raws, ts, verify=False)
+    stamp, dt, trip_id, trip_samples, first = (
+        got['stamp'], got['dt'], got['trip_id'], got['trip_samples'], got['first_sequence'],
+    )
+    ys, zs = got['y'], got['z']
+    bad = np.zeros(m, dtype=bool)
+    for i in rest:
+        try:
+            msg: Any = ts.deserialize_cdr(raws[i], CARSTATE)
+            yv = np.asarray(msg.floor_acceleration, dtype=np.float64)
+            zv = np.asarray(msg.car_acceleration, dtype=np.float64)
+            if yv.size != zv.size:
+                raise ValueError('array lengths differ')
+            stamp[i] = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+            dt[i] = float(msg.dt)
+            trip_id[i] = int(msg.trip_id)
+            trip_samples[i] = int(msg.trip_samples)
+            first[i] = int(msg.first_sequence)
+            ys[i], zs[i] = yv, zv
+        except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
+            bad[i] = True
+    keep = ~bad
+    return CarStateBatch(
+        stamp[keep],
+        dt[keep],
+        trip_id[keep],
+        trip_samples[keep],
+        first[keep],
+        [ys[i] for i in range(m) if keep[i]],
+        [zs[i] for i in range(m) if keep[i]],
+        int(bad.sum()),
+    )
+
+
 def decode_carstate(
-    raws: list[bytes],
+    raws: Sequence[bytes],
     *,
     store: Typestore | None = None,
 ) -> tuple[npt.NDArray[np.int64], FloatArray, int]:
-    """Decode CarState blocks into per-sample stamps [ns] and x (0), y, z; also the malformed count."""
+    """Decode CarState blocks into per-sample stamps [ns] and x (0), y, z; also the malformed count.
+
+    Blocks that fit a fixed layout (every array of the block's length) are read at fixed offsets
+    (:func:`decode_carstate_blocks`' decoder); the others with the typestore's deserialiser, as the
+    bag reader always did: a block that does not deserialise, or whose two arrays differ in length,
+    is malformed. The header, dt and the two arrays are all a bag needs (an older CarState may lack
+    the trip fields).
+    """
     store = store if store is not None else typestore()
-    stamps, rows, bad = [], [], 0
-    for raw in raws:
+    got, rest = _carstate_fixed(raws, store, verify=True)
+    ns0 = got['stamp']
+    dts = got['dt'].tolist()
+    ys, zs = got['y'], got['z']
+    bad = np.zeros(len(raws), dtype=bool)
+    for i in rest:
         try:
-            msg: Any = store.deserialize_cdr(raw, CARSTATE)
+            msg: Any = store.deserialize_cdr(raws[i], CARSTATE)
             st = msg.header.stamp
-            ns0 = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+            ns0[i] = int(st.sec) * 1_000_000_000 + int(st.nanosec)
             y = np.asarray(msg.floor_acceleration, dtype=np.float64)
             z = np.asarray(msg.car_acceleration, dtype=np.float64)
             if y.size != z.size:
                 raise ValueError('array lengths differ')
+            dts[i], ys[i], zs[i] = float(msg.dt), y, z
         except Exception:  # noqa: BLE001 - malformed message
-            bad += 1
-            continue
-        stamps.append(ns0 + np.round(np.arange(y.size) * float(msg.dt) * 1e9).astype(np.int64))
-        rows.append(np.column_stack([np.zeros(y.size), y, z]))
+            bad[i] = True
+    stamps, rows = [], []
+    for i in np.flatnonzero(~bad):
+        y = ys[i]
+        stamps.append(int(ns0[i]) + np.round(np.arange(y.size) * dts[i] * 1e9).astype(np.int64))
+        rows.append(np.column_stack([np.zeros(y.size), y, zs[i]]))
+    nbad = int(bad.sum())
     if not rows:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), bad
-    return np.concatenate(stamps), np.vstack(rows), bad
+        return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), nbad
+    return np.concatenate(stamps), np.vstack(rows), nbad
 
 
-__all__ = ['Layout', 'decode_batch', 'decode_carstate', 'extract', 'layout']
+__all__ = [
+    'CarStateBatch',
+    'CarStateLayout',
+    'Layout',
+    'decode_at',
+    'decode_batch',
+    'decode_carstate',
+    'decode_carstate_blocks',
+    'extract',
+    'joined',
+    'layout',
+]

@@ -16,21 +16,18 @@ every trip at rest), and a trip first seen at a sample other than its first is r
 from __future__ import annotations
 
 import math
-import struct
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from .analysis import AnalysisOptions, RunResult, analyse_segment
-from .cdr import decode_batch
+from .cdr import decode_batch, decode_carstate_blocks
 from .errors import AnalysisError, ConfigError
 from .kinematics import RunSegmenter, Segment, StreamClock
 from .recording import parse_axes
-from .typestore import ACCEL, CARSTATE, IMU, typestore
+from .typestore import ACCEL, CARSTATE, IMU
 from .vibration import peak_to_peak
 from .weighting import Biquads
 
@@ -45,188 +42,6 @@ RATE_SAMPLES = 64
 
 MAX_DT_ERROR = 1e-3
 """A CarState block whose dt differs from the nominal period by more than this fraction is malformed [1]."""
-
-
-@dataclass(frozen=True)
-class _CarStateLayout:
-    size: int
-    offsets: dict[str, int]
-
-
-_CS_LAYOUTS: dict[tuple[int, int], _CarStateLayout | None] = {}
-_CS_ARRAYS = (
-    'trip_time',
-    'y',
-    'theta',
-    'y_dot',
-    'theta_dot',
-    'y_ddot',
-    'theta_ddot',
-    'floor_acceleration',
-    'car_speed',
-    'car_acceleration',
-)
-
-
-def _carstate_layout(n: int, frame_len: int) -> _CarStateLayout | None:
-    """Byte offsets of the CarState fields for blocks of n samples and one frame_id length."""
-    key = (n, frame_len)
-    if key not in _CS_LAYOUTS:
-        ts = typestore()
-        if CARSTATE not in ts.types:
-            _CS_LAYOUTS[key] = None
-            return None
-        T = ts.types
-        # distinct sentinels, so that every field is found once in the serialised bytes
-        sent = {
-            name: 1.0e-300 * (k + 1) + 1.1e-310
-            for k, name in enumerate(('dt', 'floor_point_offset', *_CS_ARRAYS))
-        }
-        arrays = {name: np.full(max(n, 1), sent[name])[:n] for name in _CS_ARRAYS}
-        msg = T[CARSTATE](
-            header=T['std_msgs/msg/Header'](
-                stamp=T['builtin_interfaces/msg/Time'](sec=0x5A5A5A51, nanosec=0x3A5A5A52),
-                frame_id='f' * frame_len,
-            ),
-            trip=0x4B4B4B41,
-            trip_id=0x3C3C3C3C3C3C3C31,
-            trip_samples=0x3C3C3C3C3C3C3C32,
-            first_sequence=0x3C3C3C3C3C3C3C33,
-            dt=sent['dt'],
-            floor_point_offset=sent['floor_point_offset'],
-            trip_end=True,
-            **arrays,
-        )
-        raw = bytes(ts.serialize_cdr(msg, CARSTATE))
-        patterns = {
-            'sec': struct.pack('<i', 0x5A5A5A51),
-            'nsec': struct.pack('<I', 0x3A5A5A52),
-            'trip_id': struct.pack('<Q', 0x3C3C3C3C3C3C3C31),
-            'trip_samples': struct.pack('<Q', 0x3C3C3C3C3C3C3C32),
-            'first_sequence': struct.pack('<Q', 0x3C3C3C3C3C3C3C33),
-            'dt': struct.pack('<d', sent['dt']),
-        }
-        if n:
-            patterns['floor_acceleration'] = struct.pack('<d', sent['floor_acceleration'])
-            patterns['car_acceleration'] = struct.pack('<d', sent['car_acceleration'])
-        offsets = {}
-        for name, pat in patterns.items():
-            i = raw.find(pat)
-            # a scalar must appear once; an array's first element is where the array starts
-            if i < 0 or (name not in _CS_ARRAYS and raw.find(pat, i + 1) >= 0):
-                _CS_LAYOUTS[key] = None
-                return None
-            offsets[name] = i
-        _CS_LAYOUTS[key] = _CarStateLayout(len(raw), offsets)
-    return _CS_LAYOUTS[key]
-
-
-@dataclass
-class CarStateBatch:
-    """Decoded CarState blocks, one row per block (stamps of the blocks' first samples)."""
-
-    stamp: IntArray
-    """Header stamps [ns]."""
-    dt: FloatArray
-    """Sample periods [s]."""
-    trip_id: npt.NDArray[np.uint64]
-    trip_samples: npt.NDArray[np.uint64]
-    first_sequence: npt.NDArray[np.uint64]
-    y: list[FloatArray]
-    """floor_acceleration of each block [m/s^2]."""
-    z: list[FloatArray]
-    """car_acceleration of each block [m/s^2]."""
-    malformed: int
-
-
-def decode_carstate_blocks(raws: Sequence[bytes]) -> CarStateBatch:
-    """Decode raw CDR CarState blocks: numpy at fixed offsets for blocks of one size, else rosbags."""
-    m = len(raws)
-    stamp = np.zeros(m, dtype=np.int64)
-    dt = np.zeros(m)
-    trip_id = np.zeros(m, dtype=np.uint64)
-    trip_samples = np.zeros(m, dtype=np.uint64)
-    first = np.zeros(m, dtype=np.uint64)
-    ys: list[FloatArray | None] = [None] * m
-    zs: list[FloatArray | None] = [None] * m
-    bad = np.zeros(m, dtype=bool)
-    groups: dict[tuple[int, int, int], list[int]] = {}
-    for i, raw in enumerate(raws):
-        n, flen = _block_shape(raw)
-        groups.setdefault((len(raw), flen, n), []).append(i)
-    for (size, flen, n), idx in groups.items():
-        lay = _carstate_layout(n, flen) if n >= 0 and flen >= 0 else None
-        if lay is not None and lay.size == size:
-            arr = np.frombuffer(b''.join(raws[i] for i in idx), dtype=np.uint8).reshape(len(idx), size)
-            sel = np.asarray(idx)
-            o = lay.offsets
-
-            def col(
-                name: str, dtype: str, width: int, arr: npt.NDArray[np.uint8] = arr, o: dict = o
-            ) -> npt.NDArray:
-                return np.ascontiguousarray(arr[:, o[name] : o[name] + width]).view(dtype)[:, 0]
-
-            stamp[sel] = col('sec', '<i4', 4).astype(np.int64) * 1_000_000_000 + col('nsec', '<u4', 4).astype(
-                np.int64
-            )
-            dt[sel] = col('dt', '<f8', 8)
-            trip_id[sel] = col('trip_id', '<u8', 8)
-            trip_samples[sel] = col('trip_samples', '<u8', 8)
-            first[sel] = col('first_sequence', '<u8', 8)
-            if n:
-                fa = np.ascontiguousarray(
-                    arr[:, o['floor_acceleration'] : o['floor_acceleration'] + 8 * n]
-                ).view('<f8')
-                ca = np.ascontiguousarray(arr[:, o['car_acceleration'] : o['car_acceleration'] + 8 * n]).view(
-                    '<f8'
-                )
-            for r, i in enumerate(idx):
-                ys[i] = fa[r].astype(np.float64) if n else np.zeros(0)
-                zs[i] = ca[r].astype(np.float64) if n else np.zeros(0)
-            continue
-        ts = typestore()
-        for i in idx:
-            try:
-                msg: Any = ts.deserialize_cdr(raws[i], CARSTATE)
-                yv = np.asarray(msg.floor_acceleration, dtype=np.float64)
-                zv = np.asarray(msg.car_acceleration, dtype=np.float64)
-                if yv.size != zv.size:
-                    raise ValueError('array lengths differ')
-                stamp[i] = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                dt[i] = float(msg.dt)
-                trip_id[i] = int(msg.trip_id)
-                trip_samples[i] = int(msg.trip_samples)
-                first[i] = int(msg.first_sequence)
-                ys[i], zs[i] = yv, zv
-            except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
-                bad[i] = True
-    keep = ~bad
-    return CarStateBatch(
-        stamp[keep],
-        dt[keep],
-        trip_id[keep],
-        trip_samples[keep],
-        first[keep],
-        [ys[i] for i in range(m) if keep[i]],
-        [zs[i] for i in range(m) if keep[i]],
-        int(bad.sum()),
-    )
-
-
-def _block_shape(raw: bytes) -> tuple[int, int]:
-    """(samples, frame_id length) of a little-endian CDR CarState, or (-1, -1)."""
-    if len(raw) < 16 or raw[1] != 1:
-        return -1, -1
-    flen = int.from_bytes(raw[12:16], 'little') - 1
-    if not 0 <= flen < 4096:
-        return -1, -1
-    # after the frame_id: trip (u32), then u64 fields aligned to 8 (CDR offsets count from byte 4)
-    pos = 16 + flen + 1
-    pos = 4 + ((pos - 4 + 3) // 4) * 4 + 4
-    pos = 4 + ((pos - 4 + 7) // 8) * 8 + 8 * 3 + 8 * 2
-    if len(raw) < pos + 4:
-        return -1, -1
-    return int.from_bytes(raw[pos : pos + 4], 'little'), flen
 
 
 class LiveAnalysis:
