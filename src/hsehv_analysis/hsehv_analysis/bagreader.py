@@ -20,13 +20,15 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag2 import Reader as Reader2
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from .cdr import Encoding, decode_batch, decode_carstate
+from .bulkread import Block, bulk_blocks
+from .cdr import Encoding, decode_at, decode_batch, decode_carstate
 from .errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
 from .kinematics import StreamClock
 from .recording import Recording, parse_axes
@@ -34,6 +36,7 @@ from .repair import CrashedBag, RepairError, needs_recovery, storage_file
 from .typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
+FloatArray = npt.NDArray[np.float64]
 
 
 class MessageReader(Protocol):
@@ -204,8 +207,15 @@ class BagSource:
             clock = StreamClock()  # as live: a poison stamp is dropped, it does not drop the rest
             origin = None
             conns = list(acc) + (list(snd) if snd else [])
+            blocks = bulk_blocks(reader, acc, snd, store=bag.store) if bag.encoding == 'cdr' else None
             try:
-                for conn, log_ns, raw in reader.messages(connections=conns):
+                if blocks is not None:  # the same messages in the same order, thousands at a time
+                    bulk = _BulkBatches(self, blocks)
+                    for batch in bulk:
+                        rec, origin = self._emit_arrays(*batch, axes, clock, origin, snd is not None)
+                        if rec is not None:
+                            yield rec
+                for conn, log_ns, raw in () if blocks is not None else reader.messages(connections=conns):
                     if conn.id in acc_ids:
                         raws.append(bytes(raw))
                         logs.append(log_ns)
@@ -225,6 +235,11 @@ class BagSource:
             except Exception as err:  # noqa: BLE001 - truncated or corrupt storage
                 msg = f'{self.path}: bag is corrupt or truncated ({type(err).__name__}: {_first_line(err)})'
                 raise RecordingError(msg) from None
+            last = bulk.last() if blocks is not None else None
+            if last is not None:
+                rec, origin = self._emit_arrays(*last, axes, clock, origin, snd is not None)
+                if rec is not None:
+                    yield rec
             if raws:
                 rec, origin = self._emit(raws, logs, sounds, axes, clock, origin, snd is not None)
                 if rec is not None:
@@ -252,20 +267,38 @@ class BagSource:
         has_sound: bool,
     ) -> tuple[Recording | None, float | None]:
         if self.msgtype == CARSTATE:
-            stamps, xyz, nbad = decode_carstate(raws, store=self._store)
-            self.malformed += nbad
-            log_ns = stamps.copy()
-            level = sounds[-1] if sounds else np.nan
-            sounds = [level] * stamps.size
-            bad = np.zeros(stamps.size, dtype=bool)
+            batch = self._decode_blocks(raws, np.asarray(sounds, dtype=np.float64))
         else:
             stamps, xyz, bad = decode_batch(self.msgtype, raws, store=self._store, encoding=self._encoding)
-            log_ns = np.asarray(logs, dtype=np.int64)
+            batch = stamps, xyz, bad, np.asarray(logs, dtype=np.int64), np.asarray(sounds, dtype=np.float64)
+        return self._emit_arrays(*batch, axes, clock, origin, has_sound)
+
+    def _decode_blocks(self, raws: list[bytes], sounds: FloatArray) -> _Batch:
+        """One batch of CarState blocks as samples (each block's stamps from its dt); all at the batch's last
+        sound level."""
+        stamps, xyz, nbad = decode_carstate(raws, store=self._store)
+        self.malformed += nbad
+        level = sounds[-1] if sounds.size else np.nan
+        return stamps, xyz, np.zeros(stamps.size, dtype=bool), stamps.copy(), np.full(stamps.size, level)
+
+    def _emit_arrays(
+        self,
+        stamps: npt.NDArray[np.int64],
+        xyz: FloatArray,
+        bad: npt.NDArray[np.bool_],
+        log_ns: npt.NDArray[np.int64],
+        sounds: FloatArray,
+        axes: list[tuple[int, float]],
+        clock: StreamClock,
+        origin: float | None,
+        has_sound: bool,
+    ) -> tuple[Recording | None, float | None]:
+        """One batch of decoded messages (stamps [ns], x, y, z, malformed mask, log times, sound levels) as a
+        recording on the bag's clock."""
         if bad.any():
             self.malformed += int(bad.sum())
             good = ~bad
-            stamps, xyz, log_ns = stamps[good], xyz[good], log_ns[good]
-            sounds = list(np.asarray(sounds)[good])
+            stamps, xyz, log_ns, sounds = stamps[good], xyz[good], log_ns[good], sounds[good]
         if self.stamp == 'log':
             stamps = log_ns
         elif np.all(stamps == 0):
@@ -275,11 +308,11 @@ class BagSource:
         if stamps.size == 0:
             return None, origin
         # One clock: samples going back or repeating a stamp, and stamps far from the clock, dropped.
-        stamps, rows = clock.push(stamps, np.column_stack([xyz, np.asarray(sounds, dtype=np.float64)]))
+        stamps, rows = clock.push(stamps, np.column_stack([xyz, sounds]))
         self.out_of_order, self.far = clock.out_of_order, clock.far
         if stamps.size == 0:
             return None, origin
-        xyz, sounds = rows[:, :3], list(rows[:, 3])
+        xyz, level = rows[:, :3], rows[:, 3]
         t = stamps.astype(np.float64) * 1e-9
         if origin is None:
             origin = float(t[0])
@@ -289,7 +322,7 @@ class BagSource:
             x=cols[0],
             y=cols[1],
             z=cols[2],
-            sound=np.asarray(sounds, dtype=np.float64) if has_sound else None,
+            sound=np.array(level, dtype=np.float64) if has_sound else None,
             source=str(self.path),
             origin=origin,
         )
@@ -310,6 +343,82 @@ class BagSource:
         if self.far:
             out.append(f"{self.far} samples stamped far from the bag's clock dropped (poison stamps)")
         return out
+
+
+_Batch = tuple[npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.int64], FloatArray]
+"""Decoded messages: stamps [ns], (n, 3) x, y, z [m/s^2], malformed mask, log times [ns], sound levels."""
+
+
+class _BulkBatches:
+    """Blocks of a bag read in bulk (:mod:`hsehv_analysis.bulkread`) cut into the reader's batches.
+
+    Batches of ``chunk`` messages, as the per-message loop cuts them, so that every batch-wide rule
+    (all-zero stamps, CarState's sound level) and the malformed count at each batch are the same:
+    an undecodable sound message is counted when the batch after it is emitted. What is left at the
+    end (fewer than ``chunk`` messages) is the last batch (:meth:`last`).
+    """
+
+    def __init__(self, src: BagSource, blocks: Iterator[Block]) -> None:
+        self.src, self.blocks = src, blocks
+        self.parts: list[Any] = []
+
+    def __iter__(self) -> Iterator[_Batch]:
+        src, chunk = self.src, self.src.chunk
+        carstate = src.msgtype == CARSTATE
+        parts: list[Any] = []  # CarState: (raws, logs, levels); else decoded (stamps, xyz, bad, logs, levels)
+        held = taken = emitted = 0
+        sound_bad: list[int] = []  # acceleration messages before each undecodable sound message
+        for block in self.blocks:
+            sound_bad.extend((block.sound_bad + taken).tolist())
+            taken += block.starts.size
+            if carstate:
+                parts.append((block.raws(), block.log, block.level))
+            else:
+                st, xyz, bad = decode_at(
+                    src.msgtype, block.buf, block.starts, block.sizes, store=src._store, encoding='cdr'
+                )
+                parts.append((st, xyz, bad, block.log, block.level))
+            held += block.starts.size
+            while held >= chunk:
+                batch, parts = _split(parts, chunk)
+                held -= chunk
+                emitted += chunk
+                counted = [p for p in sound_bad if p < emitted]
+                sound_bad = [p for p in sound_bad if p >= emitted]
+                src.malformed += len(counted)
+                if carstate:
+                    raws = [r for part in batch for r in part[0]]
+                    yield src._decode_blocks(raws, np.concatenate([part[2] for part in batch]))
+                else:
+                    yield tuple(np.concatenate([part[k] for part in batch]) for k in range(5))  # type: ignore[misc]
+        self.src.malformed += len(sound_bad)  # all read before the last batch
+        self.parts = parts
+
+    def last(self) -> _Batch | None:
+        """The last batch (fewer than ``chunk`` messages), or None."""
+        parts, self.parts = self.parts, []
+        if not parts:
+            return None
+        if self.src.msgtype == CARSTATE:
+            raws = [r for part in parts for r in part[0]]
+            return self.src._decode_blocks(raws, np.concatenate([part[2] for part in parts]))
+        return tuple(np.concatenate([part[k] for part in parts]) for k in range(5))  # type: ignore[return-value]
+
+
+def _split(parts: list[Any], n: int) -> tuple[list[Any], list[Any]]:
+    """The first n messages of ``parts`` and the rest (each part a tuple of equally long sequences)."""
+    head: list[Any] = []
+    while n:
+        part = parts[0]
+        size = len(part[-1])
+        if size <= n:
+            head.append(parts.pop(0))
+            n -= size
+        else:
+            head.append(tuple(x[:n] for x in part))
+            parts[0] = tuple(x[n:] for x in part)
+            n = 0
+    return head, parts
 
 
 def acceleration_topics(path: Path | str) -> list[tuple[str, str, int]]:

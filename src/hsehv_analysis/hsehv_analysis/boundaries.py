@@ -93,17 +93,17 @@ def _edge(a: FloatArray, peak: int, step: int) -> float:
     top = a[peak]
     if top <= 0:
         return float(peak)
-    i = peak
-    lim = 0 if step < 0 else a.size - 1
-    i80 = None
-    while i != lim:
-        i += step
-        if i80 is None and a[i] < 0.8 * top:
-            i80 = i
-        if a[i] < 0.2 * top:
-            break
-    if i80 is None:
+    # walk from the peak to the first sample below 20 % (or the end); i80: the first below 80 % on the way
+    seq = a[peak + 1 :] if step > 0 else a[peak - 1 :: -1] if peak > 0 else a[:0]
+    if seq.size == 0:
+        return float(peak)
+    below = np.flatnonzero(seq < 0.2 * top)
+    k = int(below[0]) if below.size else seq.size - 1
+    i = peak + step * (k + 1)
+    k80 = np.flatnonzero(seq[: k + 1] < 0.8 * top)
+    if k80.size == 0:
         return float(i)
+    i80 = peak + step * (int(k80[0]) + 1)
     lo, hi = sorted((i80, i))
     idx = np.arange(lo, hi + 1, dtype=np.float64)
     vals = a[lo:hi + 1]

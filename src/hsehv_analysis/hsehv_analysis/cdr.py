@@ -98,8 +98,17 @@ def extract(msgtype: str, msg: Any) -> tuple[int, float, float, float]:
     raise UnsupportedFormatError(msg_)
 
 
-def _gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
-    """The ``dtype`` value of ``width`` bytes at each position of ``pos`` in ``buf``."""
+def gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
+    """The ``dtype`` value of ``width`` bytes at each position of ``pos`` in ``buf`` (a new array).
+
+    Positions one stride apart (messages of one size, one after another) are read as a strided
+    view of the buffer; any others byte by byte.
+    """
+    n = pos.size
+    if n > 1:
+        step = int(pos[1] - pos[0])
+        if step >= width and int(pos[-1]) + width <= buf.size and np.all(np.diff(pos) == step):
+            return np.ndarray((n,), dtype=dtype, buffer=buf, offset=int(pos[0]), strides=(step,)).copy()
     return buf[pos[:, None] + np.arange(width)].view(dtype)[:, 0]
 
 
@@ -114,7 +123,7 @@ def _frame_lens(
     cand = np.flatnonzero(sizes >= _FRAME_AT + 4)
     if encoding == 'cdr':
         cand = cand[buf[starts[cand] + 1] == 1]  # little-endian CDR only
-    n = _gather(buf, starts[cand] + _FRAME_AT, 4, '<u4').astype(np.int64)
+    n = gather(buf, starts[cand] + _FRAME_AT, 4, '<u4').astype(np.int64)
     if encoding == 'cdr':
         n -= 1
     ok = (n >= 0) & (n < 4096)
@@ -156,11 +165,11 @@ def decode_at(
             slow.extend(sel)
             continue
         at = starts[sel]
-        sec = _gather(buf, at + lay.sec, 4, '<i4').astype(np.int64)
-        nsec = _gather(buf, at + lay.nsec, 4, '<u4').astype(np.int64)
+        sec = gather(buf, at + lay.sec, 4, '<i4').astype(np.int64)
+        nsec = gather(buf, at + lay.nsec, 4, '<u4').astype(np.int64)
         out_t[sel] = sec * 1_000_000_000 + nsec
         for k, off in enumerate(lay.xyz):
-            out[sel, k] = 0.0 if off is None else _gather(buf, at + off, 8, '<f8')
+            out[sel, k] = 0.0 if off is None else gather(buf, at + off, 8, '<f8')
     if slow:
         deserialize = store.deserialize_ros1 if encoding == 'ros1' else store.deserialize_cdr
         for i in sorted(int(j) for j in slow):

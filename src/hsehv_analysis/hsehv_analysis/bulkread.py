@@ -1,0 +1,358 @@
+"""Bulk reading of rosbag2 bags: whole MCAP chunks and large sqlite3 blocks instead of one message at a time.
+
+rosbags' reader hands out one message per Python call (MCAP: a heap merge over per-chunk generators;
+sqlite3: one row per call through two generators). :func:`bulk_blocks` gives the same messages, in
+the same order, as :class:`Block`\\ s of thousands: every message of an MCAP chunk at once (the chunk
+decompressed as its record says, its message records located through the chunk's message index
+and checked against the records themselves), or ``fetchmany``-sized blocks of the very query rosbags
+runs on an sqlite3 file. The acceleration messages of a block are then decoded all at once at fixed
+offsets (:func:`hsehv_analysis.cdr.decode_at`); the sound messages (few) one by one.
+
+Only what gives exactly rosbags' order is read in bulk: MCAP files with a chunk index whose chunks
+do not overlap in time, sqlite3 files, bags without per-message compression. For anything else
+(ROS 1, a bag left by a crash, an unindexed MCAP, overlapping chunks) :func:`bulk_blocks` returns
+None and the caller iterates rosbags' reader as before. A chunk whose message index does not match
+its records is walked record by record, as rosbags walks it (with rosbags' own errors).
+"""
+
+from __future__ import annotations
+
+import itertools
+import struct
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from rosbags.interfaces import Connection
+from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2.reader import DirectoryReader
+from rosbags.rosbag2.storage_mcap import ChunkInfo, McapReader, decompress, read_exact, read_sized, skip_sized
+from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
+from rosbags.typesys.store import Typestore
+
+from .cdr import gather
+from .typestore import FLOAT64
+
+ENABLED = True
+"""Read rosbag2 bags in bulk where possible (False: always rosbags' per-message iterator)."""
+
+FETCH_ROWS = 65536
+"""sqlite3 rows fetched per block [1]."""
+
+IntArray = npt.NDArray[np.int64]
+_MESSAGE = 0x05
+_HEAD = 9 + 22
+"""Bytes of an MCAP message record before its data: opcode, length, channel, sequence, two times."""
+
+
+@dataclass
+class Block:
+    """Acceleration messages of a bag in rosbags' order, as offsets into one buffer."""
+
+    buf: npt.NDArray[np.uint8]
+    starts: IntArray
+    """Start of every message's data in ``buf`` [byte]."""
+    sizes: IntArray
+    """Size of every message's data [byte]."""
+    log: IntArray
+    """Log times [ns]."""
+    level: npt.NDArray[np.float64]
+    """Sound level held when each message came [dB(A)] (NaN before the first)."""
+    sound_bad: IntArray
+    """For every sound message that could not be decoded: the number of this block's acceleration
+    messages before it."""
+
+    def raws(self) -> list[bytes]:
+        """The messages' data, one bytes object each."""
+        return [self.buf[s : s + n].tobytes() for s, n in zip(self.starts.tolist(), self.sizes.tolist())]
+
+
+class _Sound:
+    """The sound level held from one sound message to the next, across blocks."""
+
+    def __init__(self, store: Typestore) -> None:
+        self.store = store
+        self.level = np.nan
+
+    def block(
+        self,
+        buf: npt.NDArray[np.uint8],
+        starts: IntArray,
+        sizes: IntArray,
+        log: IntArray,
+        is_acc: npt.NDArray[np.bool_],
+    ) -> Block:
+        """The block of the acceleration messages among messages in order (``is_acc``: which are)."""
+        acc = np.flatnonzero(is_acc)
+        snd = np.flatnonzero(~is_acc)
+        level = np.full(acc.size, self.level)
+        bad: list[int] = []
+        if snd.size:
+            vals = np.full(starts.size, np.nan)
+            good = np.zeros(starts.size, dtype=bool)
+            before = np.cumsum(is_acc) - is_acc  # acceleration messages before each position
+            for i in snd.tolist():
+                raw = buf[starts[i] : starts[i] + sizes[i]].tobytes()
+                try:
+                    vals[i] = float(self.store.deserialize_cdr(raw, FLOAT64).data)
+                    good[i] = True
+                except Exception:  # noqa: BLE001 - counted as malformed, the level is kept
+                    bad.append(int(before[i]))
+            last = np.maximum.accumulate(np.where(good, np.arange(starts.size), -1))
+            held = last[acc]
+            level = np.where(held >= 0, vals[np.maximum(held, 0)], self.level)
+            if last[-1] >= 0:
+                self.level = float(vals[last[-1]])
+        return Block(buf, starts[acc], sizes[acc], log[acc], level, np.asarray(bad, dtype=np.int64))
+
+
+_Plan = list[tuple[Any, dict[int, Connection], list[Connection]]]
+
+
+def _storage_plan(reader: Any, conns: Sequence[Connection]) -> _Plan | None:
+    """(storage, its connection ids -> the caller's connections, its connections asked for) as rosbags'
+    reader pairs them, or None if the bag is not one read in bulk."""
+    if not isinstance(reader, Reader2):
+        return None
+    st = reader.storage
+    if isinstance(st, (McapReader, Sqlite3Reader)):
+        return [(st, {c.id: c for c in conns}, list(conns))]
+    if not isinstance(st, DirectoryReader) or st.metadata.compression_mode == 'message':
+        return None
+    plan = []
+    for storage in st.storages:
+        if not isinstance(storage, (McapReader, Sqlite3Reader)):
+            return None
+        # DirectoryReader.messages' pairing of the file's connections with the bag's
+        connmap: dict[int, Connection] = {
+            x.id: conn
+            for x in storage.connections
+            if (
+                conn := next(
+                    (
+                        y
+                        for y in conns
+                        if y.topic == x.topic
+                        and y.msgtype == x.msgtype
+                        and y.ext == x.ext
+                        and (not x.digest or not y.digest or y.digest == x.digest)
+                    ),
+                    None,
+                )
+            )
+            is not None
+        }
+        if connmap:
+            plan.append((storage, connmap, [x for x in storage.connections if x.id in connmap]))
+    return plan
+
+
+def _chunks_in_order(st: McapReader, ids: set[int]) -> list[ChunkInfo] | None:
+    """The chunks rosbags reads for ``ids``, in its heap merge's order, if that is one chunk after another."""
+    if not st.chunks:
+        return None  # an unindexed file: rosbags scans it
+    chunks = [x for x in st.chunks if any(x.channel_count.get(cid, 0) for cid in ids)]
+    chunks.sort(key=lambda x: (x.message_start_time, x.chunk_start_offset))
+    for a, b in itertools.pairwise(chunks):
+        if a.message_end_time > b.message_start_time or (
+            a.message_end_time == b.message_start_time and a.chunk_start_offset > b.chunk_start_offset
+        ):
+            return None  # overlapping chunks: messages interleave
+    return chunks
+
+
+def bulk_blocks(
+    reader: Any, acc: Sequence[Connection], snd: Sequence[Connection] | None, *, store: Typestore
+) -> Iterator[Block] | None:
+    """The acceleration messages on ``acc`` (and sound levels on ``snd``) in blocks, or None.
+
+    None when the bag is not one this module reads exactly as rosbags does (see the module text); the
+    caller then iterates ``reader.messages``. Errors of the storage are rosbags' own.
+    """
+    if not ENABLED:
+        return None
+    plan = _storage_plan(reader, list(acc) + list(snd or []))
+    if plan is None:
+        return None
+    acc_ids = {c.id for c in acc}
+    orders: list[list[ChunkInfo] | None] = []
+    for storage, connmap, _ in plan:
+        if isinstance(storage, McapReader):
+            chunks = _chunks_in_order(storage, set(connmap))
+            if chunks is None:
+                return None
+            orders.append(chunks)
+        else:
+            orders.append(None)
+    return _blocks(plan, orders, acc_ids, _Sound(store))
+
+
+def _blocks(
+    plan: _Plan,
+    orders: list[list[ChunkInfo] | None],
+    acc_ids: set[int],
+    sound: _Sound,
+) -> Iterator[Block]:
+    for (storage, connmap, asked), chunks in zip(plan, orders):
+        acc = np.asarray(sorted(k for k, c in connmap.items() if c.id in acc_ids), dtype=np.int64)
+        if chunks is None:
+            yield from _sqlite3_blocks(storage, asked, acc, sound)
+            continue
+        ids = np.asarray(sorted(connmap), dtype=np.int64)
+        for chunk in chunks:
+            block = _mcap_chunk(storage, chunk, ids, acc, sound)
+            if block.starts.size:
+                yield block
+
+
+def _sqlite3_blocks(
+    storage: Sqlite3Reader, asked: list[Connection], acc: IntArray, sound: _Sound
+) -> Iterator[Block]:
+    """Sqlite3Reader.messages' query (to the order of its arguments), fetched FETCH_ROWS rows at a time."""
+    ids = tuple({x.id for x in asked})
+    query = (
+        'SELECT topics.id,messages.timestamp,messages.data '
+        'FROM messages JOIN topics ON messages.topic_id=topics.id '
+        f'WHERE topics.id IN ({",".join("?" for _ in ids)}) ORDER BY timestamp'
+    )
+    assert storage.dbconn is not None
+    cur = iter(storage.dbconn.execute(query, ids))
+    while True:
+        rows = list(itertools.islice(cur, FETCH_ROWS))
+        if not rows:
+            return
+        cids, logs, datas = zip(*rows)
+        sizes = np.fromiter(map(len, datas), dtype=np.int64, count=len(datas))
+        buf = np.frombuffer(b''.join(datas), dtype=np.uint8)
+        is_acc = np.isin(np.asarray(cids, dtype=np.int64), acc)
+        block = sound.block(buf, np.cumsum(sizes) - sizes, sizes, np.asarray(logs, dtype=np.int64), is_acc)
+        if block.starts.size:
+            yield block
+
+
+_U64 = struct.Struct('<Q')
+_HQ = struct.Struct('<HI')
+
+
+def _mcap_chunk(st: McapReader, chunk: ChunkInfo, ids: IntArray, acc: IntArray, sound: _Sound) -> Block:
+    """The selected messages of one chunk, in rosbags' order (by log time, stable)."""
+    bio = st.bio
+    assert bio is not None
+    # as rosbags' msgsrc reads a chunk
+    bio.seek(chunk.chunk_start_offset + 9 + 24)
+    crc = struct.unpack('<I', read_exact(bio, 4))[0]
+    bio.seek(chunk.chunk_start_offset + 9 + 40 + len(chunk.compression))
+    data = decompress(read_exact(bio, chunk.compressed_size), chunk.compression, chunk.uncompressed_size, crc)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    found = _indexed_records(st, chunk, buf)
+    if found is None:
+        found = _walk(data)
+    at, cid, log = found
+    keep = np.isin(cid, ids) & (log >= chunk.message_start_time) & (log < chunk.message_end_time + 1)
+    at, cid, log = at[keep], cid[keep], log[keep]
+    order = np.argsort(log, kind='stable')
+    at, cid, log = at[order], cid[order], log[order]
+    lens = _gather_u64(buf, at + 1)
+    return sound.block(buf, at + _HEAD, lens - 22, log, np.isin(cid, acc))
+
+
+def _gather_u64(buf: npt.NDArray[np.uint8], pos: IntArray) -> IntArray:
+    return gather(buf, pos, 8, '<u8').astype(np.int64)
+
+
+def _indexed_records(
+    st: McapReader, chunk: ChunkInfo, buf: npt.NDArray[np.uint8]
+) -> tuple[IntArray, IntArray, IntArray] | None:
+    """(record offset, channel, log time) of every message record of the chunk, from its message index.
+
+    None unless the index and the records agree exactly: every indexed offset holds a message record
+    of that channel and log time, the records follow one another, and what lies between them (and
+    before the first, after the last) holds no message record.
+    """
+    bio = st.bio
+    assert bio is not None
+    offs = []
+    try:
+        for cid, pos in chunk.message_index_offsets.items():
+            bio.seek(pos)
+            head = bio.read(15)
+            if len(head) != 15 or head[0] != 0x07:
+                return None
+            ch, n = _HQ.unpack_from(head, 9)
+            if ch != cid or n % 16:
+                return None
+            pairs = np.frombuffer(bio.read(n), dtype='<u8')
+            if pairs.size * 8 != n:
+                return None
+            offs.append(np.column_stack([pairs[1::2], np.full(n // 16, cid, dtype=np.uint64), pairs[::2]]))
+    except (OSError, ValueError, struct.error):
+        return None
+    if not offs:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    rec = np.concatenate(offs)
+    if rec.size and int(rec[:, 0].max()) > buf.size - _HEAD:
+        return None
+    rec = rec.astype(np.int64)
+    rec = rec[np.argsort(rec[:, 0], kind='stable')]
+    at, cid, log = rec[:, 0], rec[:, 1], rec[:, 2]
+    if at.size and (at.min() < 0 or np.any(np.diff(at) <= 0)):
+        return None
+    if not np.all(buf[at] == _MESSAGE):
+        return None
+    lens = _gather_u64(buf, at + 1)
+    if np.any(lens < 22):
+        return None
+    ends = at + 9 + lens
+    if not (
+        np.array_equal(gather(buf, at + 9, 2, '<u2').astype(np.int64), cid)
+        and np.array_equal(_gather_u64(buf, at + 15), log)
+    ):
+        return None
+    # between the records: only records that are not messages, walked as rosbags walks them
+    gaps = np.flatnonzero(ends[:-1] != at[1:])
+    for lo, hi in (
+        [(0, int(at[0]))] + [(int(ends[g]), int(at[g + 1])) for g in gaps] + [(int(ends[-1]), buf.size)]
+    ):
+        if not _no_message_between(buf, lo, hi):
+            return None
+    return at, cid, log
+
+
+def _no_message_between(buf: npt.NDArray[np.uint8], lo: int, hi: int) -> bool:
+    """True if the records from ``lo`` end exactly at ``hi`` and none of them is a message."""
+    pos = lo
+    while pos < hi:
+        if pos + 9 > hi or buf[pos] == _MESSAGE:
+            return False
+        pos += 9 + int(buf[pos + 1 : pos + 9].view('<u8')[0])
+    return pos == hi
+
+
+def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray]:
+    """Every message record of a chunk, walked record by record as rosbags' msgsrc walks it."""
+    from io import BytesIO  # noqa: PLC0415
+
+    subio = BytesIO(data)
+    at, cids, logs = [], [], []
+    size = len(data)
+    while subio.tell() < size:
+        pos = subio.tell()
+        op_ = ord(subio.read(1))
+        if op_ == _MESSAGE:
+            recio = BytesIO(read_sized(subio))
+            channel_id, _, log_time, _ = struct.unpack('<HIQQ', recio.read(22))
+            at.append(pos)
+            cids.append(channel_id)
+            logs.append(log_time)
+        else:
+            skip_sized(subio)
+    return (
+        np.asarray(at, dtype=np.int64),
+        np.asarray(cids, dtype=np.int64),
+        np.asarray(logs, dtype=np.uint64).astype(np.int64),
+    )
+
+
+__all__ = ['ENABLED', 'FETCH_ROWS', 'Block', 'bulk_blocks']
