@@ -115,6 +115,36 @@ def _edge(a: FloatArray, peak: int, step: int) -> float:
     return float(-icpt / slope)
 
 
+class _RunShape:
+    """What every boundary rule of one run starts from: speed, the acceleration peaks and the outer edges.
+
+    Computed once per run however many rules are tried (:func:`boundary_sensitivity`).
+    """
+
+    def __init__(self, accel: FloatArray, vel: FloatArray, fs: float) -> None:
+        self.speed = np.abs(vel)
+        self.vmax_i = vmax_i = int(np.argmax(self.speed))
+        direction = 1.0 if vel[vmax_i] >= 0 else -1.0
+        # Peaks are found on a 0.25 s average; edges are fitted on the 10 Hz signal itself.
+        smooth = uniform_filter1d(direction * accel, max(1, round(0.25 * fs)), mode='nearest')
+        a = direction * accel
+        self.acc_peak = acc_peak = int(np.argmax(smooth[:vmax_i + 1]))
+        self.dec_peak = dec_peak = vmax_i + int(np.argmax(-smooth[vmax_i:]))
+        self.sa = sa = a.copy()
+        sa[acc_peak] = smooth[acc_peak]
+        self.sd = sd = -a
+        sd[dec_peak] = -smooth[dec_peak]
+        self.e0 = _edge(sa, acc_peak, -1)
+        self.e3 = _edge(sd, dec_peak, +1)
+        self._jerk: tuple[float, float] | None = None
+
+    def jerk_edges(self) -> tuple[float, float]:
+        """Boundaries 1 and 2 of the jerk rule (fractional indices)."""
+        if self._jerk is None:
+            self._jerk = (_edge(self.sa, self.acc_peak, +1), _edge(self.sd, self.dec_peak, -1))
+        return self._jerk
+
+
 def place_boundaries(
     times: FloatArray,
     accel: FloatArray,
@@ -122,6 +152,8 @@ def place_boundaries(
     dist: FloatArray,
     fs: float,
     options: BoundaryOptions,
+    *,
+    _shape: _RunShape | None = None,
 ) -> Boundaries:
     """Place boundaries 0-3 on one run.
 
@@ -143,23 +175,10 @@ def place_boundaries(
         if options.manual[0] < times[0] - slack or options.manual[3] > times[-1] + slack:
             warnings.append('manual boundaries outside the run data were clipped to it')
     else:
-        speed = np.abs(vel)
-        vmax_i = int(np.argmax(speed))
-        direction = 1.0 if vel[vmax_i] >= 0 else -1.0
-        # Peaks are found on a 0.25 s average; edges are fitted on the 10 Hz signal itself.
-        smooth = uniform_filter1d(direction * accel, max(1, round(0.25 * fs)), mode='nearest')
-        a = direction * accel
-        acc_peak = int(np.argmax(smooth[:vmax_i + 1]))
-        dec_peak = vmax_i + int(np.argmax(-smooth[vmax_i:]))
-        sa = a.copy()
-        sa[acc_peak] = smooth[acc_peak]
-        sd = -a
-        sd[dec_peak] = -smooth[dec_peak]
-        e0 = _edge(sa, acc_peak, -1)
-        e3 = _edge(sd, dec_peak, +1)
+        shape = _shape if _shape is not None else _RunShape(accel, vel, fs)
+        speed, vmax_i, e0, e3 = shape.speed, shape.vmax_i, shape.e0, shape.e3
         if options.mode == 'jerk':
-            e1 = _edge(sa, acc_peak, +1)
-            e2 = _edge(sd, dec_peak, -1)
+            e1, e2 = shape.jerk_edges()
         elif options.mode == 'velocity_plateau':
             plateau = np.nonzero(speed >= options.fraction * speed[vmax_i])[0]
             e1, e2 = float(plateau[0]), float(plateau[-1])
@@ -235,14 +254,24 @@ def boundary_sensitivity(
     values: dict[str, dict[str, list[float]]] = {
         a: {'max_pkpk': [reported[a].max_pkpk], 'a95': [reported[a].a95]} for a in axes
     }
+    seen: dict[tuple[str, int, int], PeakToPeak] = {}  # rules that place the same boundaries: computed once
+    try:
+        shape: _RunShape | None = _RunShape(accel, vel, fs)
+    except (ValueError, IndexError):
+        shape = None
     for rule in rules:
         try:
-            b = place_boundaries(times, accel, vel, dist, fs, rule)
+            if shape is None:
+                raise ValueError('no run shape')  # as place_boundaries would for every rule
+            b = place_boundaries(times, accel, vel, dist, fs, rule, _shape=shape)
         except (ValueError, IndexError):
             continue
         _, i1, i2, _ = b.indices
         for a in axes:
-            pp = peak_to_peak(weighted[a][i1:i2 + 1], fs, hysteresis=hysteresis)
+            key = (a, i1, i2)
+            if key not in seen:
+                seen[key] = peak_to_peak(weighted[a][i1:i2 + 1], fs, hysteresis=hysteresis)
+            pp = seen[key]
             if math.isfinite(pp.max_pkpk):
                 values[a]['max_pkpk'].append(pp.max_pkpk)
                 values[a]['a95'].append(pp.a95)

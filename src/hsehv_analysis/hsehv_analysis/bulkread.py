@@ -32,7 +32,7 @@ from rosbags.rosbag2.storage_mcap import ChunkInfo, McapReader, decompress, read
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 from rosbags.typesys.store import Typestore
 
-from .cdr import gather
+from .cdr import Fields
 from .typestore import FLOAT64
 
 ENABLED = True
@@ -249,23 +249,22 @@ def _mcap_chunk(st: McapReader, chunk: ChunkInfo, ids: IntArray, acc: IntArray, 
     found = _indexed_records(st, chunk, buf)
     if found is None:
         found = _walk(data)
-    at, cid, log = found
+    at, cid, log, lens = found
     keep = np.isin(cid, ids) & (log >= chunk.message_start_time) & (log < chunk.message_end_time + 1)
-    at, cid, log = at[keep], cid[keep], log[keep]
-    order = np.argsort(log, kind='stable')
-    at, cid, log = at[order], cid[order], log[order]
-    lens = _gather_u64(buf, at + 1)
-    return sound.block(buf, at + _HEAD, lens - 22, log, np.isin(cid, acc))
-
-
-def _gather_u64(buf: npt.NDArray[np.uint8], pos: IntArray) -> IntArray:
-    return gather(buf, pos, 8, '<u8').astype(np.int64)
+    if not keep.all():
+        at, cid, log, lens = at[keep], cid[keep], log[keep], lens[keep]
+    if log.size > 1 and not np.all(log[1:] >= log[:-1]):
+        order = np.argsort(log, kind='stable')
+        at, cid, log, lens = at[order], cid[order], log[order], lens[order]
+    is_acc = np.isin(cid, acc) if acc.size != ids.size else np.ones(cid.size, dtype=bool)
+    return sound.block(buf, at + _HEAD, lens - 22, log, is_acc)
 
 
 def _indexed_records(
     st: McapReader, chunk: ChunkInfo, buf: npt.NDArray[np.uint8]
-) -> tuple[IntArray, IntArray, IntArray] | None:
-    """(record offset, channel, log time) of every message record of the chunk, from its message index.
+) -> tuple[IntArray, IntArray, IntArray, IntArray] | None:
+    """(record offset, channel, log time, record length) of every message record of the chunk, from its
+    message index.
 
     None unless the index and the records agree exactly: every indexed offset holds a message record
     of that channel and log time, the records follow one another, and what lies between them (and
@@ -273,7 +272,7 @@ def _indexed_records(
     """
     bio = st.bio
     assert bio is not None
-    offs = []
+    parts = []
     try:
         for cid, pos in chunk.message_index_offsets.items():
             bio.seek(pos)
@@ -286,38 +285,43 @@ def _indexed_records(
             pairs = np.frombuffer(bio.read(n), dtype='<u8')
             if pairs.size * 8 != n:
                 return None
-            offs.append(np.column_stack([pairs[1::2], np.full(n // 16, cid, dtype=np.uint64), pairs[::2]]))
+            parts.append((pairs[1::2], np.full(n // 16, cid, dtype=np.int64), pairs[::2]))
     except (OSError, ValueError, struct.error):
         return None
-    if not offs:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    rec = np.concatenate(offs)
-    if rec.size and int(rec[:, 0].max()) > buf.size - _HEAD:
+    if not parts:
         return None
-    rec = rec.astype(np.int64)
-    rec = rec[np.argsort(rec[:, 0], kind='stable')]
-    at, cid, log = rec[:, 0], rec[:, 1], rec[:, 2]
-    if at.size and (at.min() < 0 or np.any(np.diff(at) <= 0)):
+    if len(parts) == 1:
+        at_u, cid, log_u = parts[0]
+    else:
+        at_u, cid, log_u = (np.concatenate([p[k] for p in parts]) for k in range(3))
+    if at_u.size == 0 or int(at_u.max()) > buf.size - _HEAD:
         return None
-    if not np.all(buf[at] == _MESSAGE):
+    at, log = at_u.astype(np.int64), log_u.astype(np.int64)
+    if not np.all(at[1:] > at[:-1]):
+        order = np.argsort(at, kind='stable')
+        at, cid, log = at[order], cid[order], log[order]
+        if not np.all(at[1:] > at[:-1]):
+            return None  # one offset twice
+    f = Fields(buf, at)
+    if not np.all(f.get(0, 1, 'u1') == _MESSAGE):
         return None
-    lens = _gather_u64(buf, at + 1)
+    lens = f.get(1, 8, '<u8').astype(np.int64)
     if np.any(lens < 22):
         return None
-    ends = at + 9 + lens
     if not (
-        np.array_equal(gather(buf, at + 9, 2, '<u2').astype(np.int64), cid)
-        and np.array_equal(_gather_u64(buf, at + 15), log)
+        np.array_equal(f.get(9, 2, '<u2').astype(np.int64), cid)
+        and np.array_equal(f.get(15, 8, '<u8').astype(np.int64), log)
     ):
         return None
     # between the records: only records that are not messages, walked as rosbags walks them
+    ends = at + 9 + lens
     gaps = np.flatnonzero(ends[:-1] != at[1:])
     for lo, hi in (
         [(0, int(at[0]))] + [(int(ends[g]), int(at[g + 1])) for g in gaps] + [(int(ends[-1]), buf.size)]
     ):
         if not _no_message_between(buf, lo, hi):
             return None
-    return at, cid, log
+    return at, cid, log, lens
 
 
 def _no_message_between(buf: npt.NDArray[np.uint8], lo: int, hi: int) -> bool:
@@ -330,12 +334,12 @@ def _no_message_between(buf: npt.NDArray[np.uint8], lo: int, hi: int) -> bool:
     return pos == hi
 
 
-def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray]:
+def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray, IntArray]:
     """Every message record of a chunk, walked record by record as rosbags' msgsrc walks it."""
     from io import BytesIO  # noqa: PLC0415
 
     subio = BytesIO(data)
-    at, cids, logs = [], [], []
+    at, cids, logs, lens = [], [], [], []
     size = len(data)
     while subio.tell() < size:
         pos = subio.tell()
@@ -343,6 +347,7 @@ def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray]:
         if op_ == _MESSAGE:
             recio = BytesIO(read_sized(subio))
             channel_id, _, log_time, _ = struct.unpack('<HIQQ', recio.read(22))
+            lens.append(len(recio.getbuffer()))
             at.append(pos)
             cids.append(channel_id)
             logs.append(log_time)
@@ -352,6 +357,7 @@ def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray]:
         np.asarray(at, dtype=np.int64),
         np.asarray(cids, dtype=np.int64),
         np.asarray(logs, dtype=np.uint64).astype(np.int64),
+        np.asarray(lens, dtype=np.int64),
     )
 
 

@@ -98,18 +98,34 @@ def extract(msgtype: str, msg: Any) -> tuple[int, float, float, float]:
     raise UnsupportedFormatError(msg_)
 
 
-def gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
-    """The ``dtype`` value of ``width`` bytes at each position of ``pos`` in ``buf`` (a new array).
+class Fields:
+    """Read fixed-width values at ``pos + offset`` for many positions in a buffer (new arrays).
 
-    Positions one stride apart (messages of one size, one after another) are read as a strided
-    view of the buffer; any others byte by byte.
+    Positions one stride apart (messages of one size, one after another: the usual case) are read
+    as strided views of the buffer; any others byte by byte.
     """
-    n = pos.size
-    if n > 1:
-        step = int(pos[1] - pos[0])
-        if step >= width and int(pos[-1]) + width <= buf.size and np.all(np.diff(pos) == step):
-            return np.ndarray((n,), dtype=dtype, buffer=buf, offset=int(pos[0]), strides=(step,)).copy()
-    return buf[pos[:, None] + np.arange(width)].view(dtype)[:, 0]
+
+    def __init__(self, buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64]) -> None:
+        """Positions ``pos`` [byte] in ``buf``."""
+        self.buf, self.pos = buf, pos
+        self.step = 0
+        if pos.size > 1:
+            step = int(pos[1] - pos[0])
+            if step > 0 and np.all(np.diff(pos) == step):
+                self.step = step
+
+    def get(self, offset: int, width: int, dtype: str) -> npt.NDArray:
+        """The ``dtype`` value of ``width`` bytes at every position plus ``offset``."""
+        pos, buf, n = self.pos, self.buf, self.pos.size
+        start = int(pos[0]) + offset if n else 0
+        if n and self.step >= width and start >= 0 and int(pos[-1]) + offset + width <= buf.size:
+            return np.ndarray((n,), dtype=dtype, buffer=buf, offset=start, strides=(self.step,)).copy()
+        return buf[(pos + offset)[:, None] + np.arange(width)].view(dtype)[:, 0]
+
+
+def gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
+    """The ``dtype`` value of ``width`` bytes at each position of ``pos`` in ``buf`` (a new array)."""
+    return Fields(buf, pos).get(0, width, dtype)
 
 
 def _frame_lens(
@@ -121,9 +137,17 @@ def _frame_lens(
     """The frame_id length of every message, or -1 where it is not a little-endian fixed-layout candidate."""
     out = np.full(starts.size, -1, dtype=np.int64)
     cand = np.flatnonzero(sizes >= _FRAME_AT + 4)
-    if encoding == 'cdr':
-        cand = cand[buf[starts[cand] + 1] == 1]  # little-endian CDR only
-    n = gather(buf, starts[cand] + _FRAME_AT, 4, '<u4').astype(np.int64)
+    if cand.size == starts.size:  # the usual case: every message long enough
+        fields = Fields(buf, starts)
+        if encoding == 'cdr':
+            cand = cand[fields.get(1, 1, 'u1') == 1]  # little-endian CDR only
+            if cand.size < starts.size:
+                fields = Fields(buf, starts[cand])
+    else:
+        if encoding == 'cdr':
+            cand = cand[buf[starts[cand] + 1] == 1]
+        fields = Fields(buf, starts[cand])
+    n = fields.get(_FRAME_AT, 4, '<u4').astype(np.int64)
     if encoding == 'cdr':
         n -= 1
     ok = (n >= 0) & (n < 4096)
@@ -164,12 +188,19 @@ def decode_at(
         if lay.size != size:
             slow.extend(sel)
             continue
-        at = starts[sel]
-        sec = gather(buf, at + lay.sec, 4, '<i4').astype(np.int64)
-        nsec = gather(buf, at + lay.nsec, 4, '<u4').astype(np.int64)
-        out_t[sel] = sec * 1_000_000_000 + nsec
+        every = sel.size == m
+        at = Fields(buf, starts if every else starts[sel])
+        sec = at.get(lay.sec, 4, '<i4').astype(np.int64)
+        nsec = at.get(lay.nsec, 4, '<u4').astype(np.int64)
+        if every:
+            out_t = sec * 1_000_000_000 + nsec
+        else:
+            out_t[sel] = sec * 1_000_000_000 + nsec
         for k, off in enumerate(lay.xyz):
-            out[sel, k] = 0.0 if off is None else gather(buf, at + off, 8, '<f8')
+            if every:
+                out[:, k] = 0.0 if off is None else at.get(off, 8, '<f8')
+            else:
+                out[sel, k] = 0.0 if off is None else at.get(off, 8, '<f8')
     if slow:
         deserialize = store.deserialize_ros1 if encoding == 'ros1' else store.deserialize_cdr
         for i in sorted(int(j) for j in slow):
