@@ -13,8 +13,9 @@ Three threads, so that nothing can pause the intake:
   :class:`~hsehv_analysis.livestream.LiveAnalysis` (stream clock, run detection, the same
   analysis as for files), publishes results and the live value;
 - **executor** (rclpy, multi-threaded): parameters, the sound level, and ``~/analyse_bag``
-  (hsehv_msgs/srv/AnalyseBag), which runs the bag analysis in a child process with a time budget
-  (``bag_timeout``), one request at a time.
+  (hsehv_msgs/srv/AnalyseBag), which runs the bag analysis in a warm worker process with a time
+  budget (``bag_timeout``), one request at a time (the worker is started again after a timeout or a
+  crash; bad requests are refused before it is asked).
 
 Every RideQuality carries its loss accounting (``complete``, ``samples_expected``,
 ``samples_missing``, ``samples_dropped``, ``warnings``); see docs/live-analysis.md.
@@ -49,7 +50,7 @@ from hsehv_ros.stamps import from_ns
 
 if TYPE_CHECKING:
     from hsehv_analysis.analysis import RunResult
-    from hsehv_analysis.bagjob import BagJob
+    from hsehv_analysis.bagjob import BagWorker
 
 # The analysis library (numpy, scipy, rosbags) is imported when the node is built, after
 # rclpy.init: a Ctrl-C or SIGTERM during the seconds those imports take is then a clean stop.
@@ -406,7 +407,10 @@ class Analyser(Node):
             self.diagnosis = DiagnosisPublisher(self)  # its own worker: never on the intake or analysis path
         self.create_service(AnalyseBag, '~/analyse_bag', self.on_analyse_bag, callback_group=self.group)
         self.bag_busy = threading.Lock()
-        self.bag_job: BagJob | None = None
+        from hsehv_analysis.bagjob import BagWorker
+
+        self.bag_worker: BagWorker = BagWorker(on_start=self._bag_worker_started)
+        self.bag_worker.start()  # warm before the first request: it imports the analysis meanwhile
         self.stopping = threading.Event()
         self.runs = 0
         self.get_logger().info(
@@ -480,8 +484,11 @@ class Analyser(Node):
 
     # bag service (executor, reentrant group)
 
+    def _bag_worker_started(self, pid: int, starts: int) -> None:
+        self.get_logger().info(f'bag worker started (pid {pid}, {starts} started so far)')
+
     def on_analyse_bag(self, req: AnalyseBag.Request, resp: AnalyseBag.Response) -> AnalyseBag.Response:
-        """Analyse a bag in a child process within bag_timeout; one request at a time; never raise."""
+        """Analyse a bag in the warm worker process within bag_timeout; one request at a time; never raise."""
         from hsehv_analysis.bagjob import safe_message
 
         if not self.bag_busy.acquire(blocking=False):
@@ -494,12 +501,11 @@ class Analyser(Node):
             resp.success = False
             resp.message = safe_message(err)
         finally:
-            self.bag_job = None
             self.bag_busy.release()
         return resp
 
     def _analyse_bag(self, req: AnalyseBag.Request, resp: AnalyseBag.Response) -> None:
-        from hsehv_analysis.bagjob import BagJob, BagRefused, BagRequest, BagTimeout, check_bag_entries
+        from hsehv_analysis.bagjob import BagRefused, BagRequest, BagTimeout, check_bag_entries
         from hsehv_analysis.limits import load_presets
 
         try:
@@ -529,12 +535,15 @@ class Analyser(Node):
         if self.stopping.is_set():
             resp.success, resp.message = False, 'the analyser is shutting down'
             return
-        self.bag_job = job = BagJob(request)
+        worker = self.bag_worker
+        pid = worker.pid
         try:
-            reply = job.wait(float(self.params['bag_timeout']), stop=self.stopping)
+            reply = worker.run(request, float(self.params['bag_timeout']), stop=self.stopping)
         except BagTimeout as err:
+            self.get_logger().info(f'bag worker pid {pid} killed: over the time budget')
             resp.success, resp.message = False, str(err)
             return
+        self.get_logger().info(f'bag request served by worker pid {pid if pid is not None else worker.pid}')
         resp.runs = [to_msg(r, req.path) for r in reply.runs]
         resp.success = reply.success
         resp.message = reply.message
@@ -544,9 +553,7 @@ class Analyser(Node):
     def close(self) -> None:
         """Stop intake, analysis and a bag job; bounded (called once by hsehv_ros.entry.run)."""
         self.stopping.set()
-        job = self.bag_job
-        if job is not None:
-            job.kill()
+        self.bag_worker.close()
         self.intake.stop()
         self.worker.join(2.0)
         if self.diagnosis is not None:  # queued diagnoses are dropped: a stop is bounded
