@@ -1,11 +1,22 @@
-"""Benchmark of hsehv_analysis on a long MCAP bag; prints ONE JSON object.
+"""Benchmark of hsehv_analysis on long MCAP and sqlite3 bags; prints ONE JSON object.
 
 A 3-axis, 512 Hz recording with trips (default 1 hour, 100 trips; --quick: 6 minutes, 10 trips)
-is generated into a temporary bag. Measured: analysis time and samples/s, the time to only read
-and decode the same bag (rosbags Reader + Typestore.deserialize_cdr per message, the plain
-rosbags way), their ratio, and the analysis' peak RSS (in a child process) against the arrays of
-the longest run (3 axes + times, float64) times 3 plus a stated constant (interpreter + numpy +
-scipy + rosbags, measured as the RSS of the child after the imports).
+is generated into a temporary MCAP bag and the same into an sqlite3 bag. On each, in one run and
+alternately (raw, analysis, raw, analysis; the faster of each pair of runs is taken, so that a
+burst of other work on a shared machine counts against neither), each in a child process:
+
+- ``raw``: rosbags' plain iteration over the bag's messages (``Reader.messages()``, no decoding):
+  messages per second;
+- ``analysis``: what ``python -m hsehv_analysis`` does with the bag (``BagSource`` + ``iter_runs``):
+  samples per second, timed from after the imports (start-up excluded), and also over the whole
+  child process (interpreter start and imports included).
+
+``ratio_to_raw_iteration`` = hsehv's samples per second / rosbags' raw-iteration messages per
+second on the same bag (1 sample = 1 Imu message): above 1, hsehv analyses faster than rosbags
+alone iterates. ``ratio_to_raw_iteration_with_startup`` the same with hsehv's start-up counted,
+``ratio_to_raw_iteration_cpu`` from the two processes' CPU times (less sensitive to other load).
+Peak RSS of the analysis (in its child process) against the arrays of the longest run (3 axes +
+times, float64) times 3 plus a stated constant (the peak RSS of analysing a one-trip bag).
 
 Live (unless --no-live), into the installed analyser node, each probe a fresh node:
 
@@ -27,6 +38,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,7 +49,7 @@ SRC = Path(__file__).resolve().parents[1] / 'src' / 'hsehv_analysis'
 sys.path.insert(0, str(SRC))
 
 
-def generate(path: Path, hours: float, trips: int, fs: float) -> tuple[int, float]:
+def generate(path: Path, hours: float, trips: int, fs: float, storage: str = 'mcap') -> tuple[int, float]:
     import numpy as np
 
     from hsehv_analysis.bagwriter import AccelBagWriter
@@ -49,7 +61,7 @@ def generate(path: Path, hours: float, trips: int, fs: float) -> tuple[int, floa
     longest = 0.0
     t0 = 0.0
     rng = np.random.default_rng(0)
-    with AccelBagWriter(path, storage='mcap') as w:
+    with AccelBagWriter(path, storage=storage) as w:
         for k in range(trips):
             tr = trip(
                 fs=fs,
@@ -87,22 +99,59 @@ def child(mode: str, bag: str) -> None:
 
     from hsehv_analysis.analysis import iter_runs
     from hsehv_analysis.bagreader import BagSource
-    from hsehv_analysis.typestore import typestore
 
     base = _peak_rss_mb()
-    t = time.perf_counter()
-    runs = 0
-    if mode == 'read':
-        ts = typestore()
+    t, c = time.perf_counter(), time.process_time()
+    runs = count = 0
+    if mode == 'raw':
         with Reader(bag) as r:
-            for c, _, raw in r.messages():
-                ts.deserialize_cdr(raw, c.msgtype)
+            for _ in r.messages():
+                count += 1
     else:
         for _ in iter_runs(BagSource(Path(bag)).chunks()):
             runs += 1
-    dt = time.perf_counter() - t
+    dt, cpu = time.perf_counter() - t, time.process_time() - c
     peak = _peak_rss_mb()
-    print(json.dumps({'time': dt, 'runs': runs, 'base_rss_mb': base, 'peak_rss_mb': peak}))
+    print(json.dumps({'time': dt, 'cpu': cpu, 'runs': runs, 'messages': count, 'base_rss_mb': base,
+                      'peak_rss_mb': peak}))
+
+
+def run_child(mode: str, bag: Path) -> dict:
+    """One child run; ``whole_s``: its wall time from start to exit (start-up included)."""
+    t = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, __file__, '--child', mode, str(bag)], capture_output=True, text=True, check=True
+    )
+    doc = json.loads(out.stdout)
+    doc['whole_s'] = time.perf_counter() - t
+    return doc
+
+
+def bench_storage(bag: Path, n: int) -> dict:
+    """Raw iteration and analysis of one bag, alternately, twice each; the faster run of each kind."""
+    raws, anas = [], []
+    for _ in range(2):
+        raws.append(run_child('raw', bag))
+        anas.append(run_child('analyse', bag))
+    raw = min(raws, key=lambda d: d['time'])
+    ana = min(anas, key=lambda d: d['time'])
+    whole = min(d['whole_s'] for d in anas)
+    raw_rate = raw['messages'] / raw['time']
+    return {
+        'messages': raw['messages'],
+        'runs_found': ana['runs'],
+        'raw_iteration_s': round(raw['time'], 2),
+        'raw_messages_per_second': round(raw_rate),
+        'analysis_s': round(ana['time'], 2),
+        'analysis_with_startup_s': round(whole, 2),
+        'samples_per_second': round(n / ana['time']),
+        'samples_per_second_with_startup': round(n / whole),
+        'ratio_to_raw_iteration': round(n / ana['time'] / raw_rate, 2),
+        'ratio_to_raw_iteration_with_startup': round(n / whole / raw_rate, 2),
+        'ratio_to_raw_iteration_cpu': round(n / ana['cpu'] / (raw['messages'] / raw['cpu']), 2),
+        'peak_rss_mb': round(ana['peak_rss_mb'], 1),
+        'rss_after_imports_mb': round(ana['base_rss_mb'], 1),
+    }
 
 
 LIVE_STILL_S = 0.25
@@ -336,54 +385,44 @@ def main() -> None:
     hours, trips = (0.1, 10) if args.quick else (1.0, 100)
     fs = 512.0
     with tempfile.TemporaryDirectory() as d:
-        bag = Path(d) / 'bench'
         t = time.perf_counter()
-        n, longest = generate(bag, hours, trips, fs)
-        gen_s = time.perf_counter() - t
-
-        def run(mode: str) -> dict:
-            out = subprocess.run(
-                [sys.executable, __file__, '--child', mode, str(bag)],
-                capture_output=True,
-                text=True,
-                check=True,
-            )
-            return json.loads(out.stdout)
-
-        read = run('read')
-        ana = run('analyse')
+        stores = {}
+        for storage in ('mcap', 'sqlite3'):
+            bag = Path(d) / storage
+            n, longest = generate(bag, hours, trips, fs, storage)
+            stores[storage] = bench_storage(bag, n)
+            shutil.rmtree(bag)
+        total_s = time.perf_counter() - t
         # The stated constant: the peak RSS of analysing a one-trip bag of the same kind (imports,
         # reader and chunk buffers, FFT workspace, one run); the long bag may only add run arrays.
         small = Path(d) / 'small'
         generate(small, 0.02, 1, fs)
-        one = json.loads(
-            subprocess.run(
-                [sys.executable, __file__, '--child', 'analyse', str(small)],
-                capture_output=True,
-                text=True,
-                check=True,
-            ).stdout
-        )
+        one = run_child('analyse', small)
     run_mb = (longest + 2 * 4.0) * fs * 4 * 8 / 2**20
+    mcap = stores['mcap']
     print(
         json.dumps(
             {
                 'samples': n,
                 'duration_s': hours * 3600,
                 'trips': trips,
-                'runs_found': ana['runs'],
-                'generate_s': round(gen_s, 2),
-                'bare_read_s': round(read['time'], 2),
-                'analysis_s': round(ana['time'], 2),
-                'samples_per_second': round(n / ana['time']),
-                'ratio_to_bare_read': round(ana['time'] / read['time'], 3),
-                'peak_rss_mb': round(ana['peak_rss_mb'], 1),
-                'rss_after_imports_mb': round(ana['base_rss_mb'], 1),
+                'runs_found': mcap['runs_found'],
+                'ratio_to_raw_iteration': {k: v['ratio_to_raw_iteration'] for k, v in stores.items()},
+                'ratio_to_raw_iteration_with_startup': {
+                    k: v['ratio_to_raw_iteration_with_startup'] for k, v in stores.items()
+                },
+                'ratio_to_raw_iteration_cpu': {k: v['ratio_to_raw_iteration_cpu'] for k, v in stores.items()},
+                'samples_per_second': mcap['samples_per_second'],
+                'peak_rss_mb': max(v['peak_rss_mb'] for v in stores.values()),
                 'rss_constant_mb': round(one['peak_rss_mb'], 1),
                 'rss_constant_is': 'peak RSS of analysing a one-trip bag of the same kind',
                 'longest_run_arrays_mb': round(run_mb, 2),
                 'rss_target_mb': round(3 * run_mb + one['peak_rss_mb'], 1),
-                'note': 'bare read = rosbags Reader + deserialize_cdr; analysis decodes Imu in numpy batches',
+                'storages': stores,
+                'generate_and_measure_s': round(total_s, 1),
+                'load_average': os.getloadavg(),
+                'note': 'raw = rosbags Reader.messages() without decoding; analysis = BagSource + iter_runs '
+                '(bulk MCAP/sqlite3 reading, numpy decoding); alternate runs, the faster of two each',
                 **(live or {}),
             }
         )

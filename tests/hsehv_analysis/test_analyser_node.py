@@ -332,6 +332,84 @@ def test_second_concurrent_bag_request_refused(start_node, rclpy_node, big_bag) 
     assert first.result().success, first.result().message
 
 
+# issue 19: one warm bag worker
+
+
+def worker_lines(node) -> tuple[list[int], list[int]]:
+    """(pids of the bag workers started, pids that served requests), from the node's log."""
+    import re
+
+    out = node.output()
+    started = [int(m) for m in re.findall(r'bag worker started \(pid (\d+)', out)]
+    served = [int(m) for m in re.findall(r'bag request served by worker pid (\d+)', out)]
+    return started, served
+
+
+def wait_worker(rclpy_node, node, count: int = 1) -> list[int]:
+    assert rclpy_node.spin_until(lambda: len(worker_lines(node)[0]) >= count, 60), node.output()
+    return worker_lines(node)[0]
+
+
+def test_bad_path_refused_without_a_process_good_calls_share_one_worker(
+    start_node, rclpy_node, tmp_path
+) -> None:
+    """A refused request starts no process; two good ones are served by one warm worker (was: a new
+    interpreter for every request, about 2 s each)."""
+    from hsehv_msgs.srv import AnalyseBag
+
+    good = tmp_path / 'good'
+    write_bag(good, trips(1, fs=256.0))
+    node = start_node('hsehv_analysis', 'analyser')
+    client = rclpy_node.create_client(AnalyseBag, 'analyser/analyse_bag')
+    assert client.wait_for_service(timeout_sec=60)
+    (first,) = wait_worker(rclpy_node, node)  # started with the node, warm before the first request
+    for bad in (tmp_path / 'missing', tmp_path):
+        reply = call(rclpy_node, client, AnalyseBag.Request(path=str(bad)), 60)
+        assert not reply.success and reply.message
+    for _ in range(2):
+        reply = call(rclpy_node, client, AnalyseBag.Request(path=str(good)), 120)
+        assert reply.success, reply.message
+        assert len(reply.runs) == 1
+    started, served = worker_lines(node)
+    assert started == [first], node.output()  # no process for the refused requests, none for the second
+    assert served == [first, first]
+
+
+def test_worker_killed_between_calls_is_replaced(start_node, rclpy_node, tmp_path) -> None:
+    from hsehv_msgs.srv import AnalyseBag
+
+    good = tmp_path / 'good'
+    write_bag(good, trips(1, fs=256.0))
+    node = start_node('hsehv_analysis', 'analyser')
+    client = rclpy_node.create_client(AnalyseBag, 'analyser/analyse_bag')
+    assert client.wait_for_service(timeout_sec=60)
+    (first,) = wait_worker(rclpy_node, node)
+    os.kill(first, signal.SIGKILL)
+    reply = call(rclpy_node, client, AnalyseBag.Request(path=str(good)), 120)
+    assert reply.success, reply.message
+    assert len(reply.runs) == 1
+    started, served = worker_lines(node)
+    assert len(started) == 2 and started[0] == first and served == [started[1]], node.output()
+    assert not Path(f'/proc/{first}').exists(), 'the killed worker was not reaped'
+
+
+def test_request_over_budget_kills_the_worker_and_the_node_goes_on(start_node, rclpy_node, big_bag) -> None:
+    from hsehv_msgs.srv import AnalyseBag
+
+    node = start_node('hsehv_analysis', 'analyser', '--ros-args', '-p', 'bag_timeout:=1.0')
+    client = rclpy_node.create_client(AnalyseBag, 'analyser/analyse_bag')
+    assert client.wait_for_service(timeout_sec=60)
+    (first,) = wait_worker(rclpy_node, node)
+    reply = call(rclpy_node, client, AnalyseBag.Request(path=str(big_bag)), 120)
+    assert not reply.success
+    assert reply.message == 'bag analysis took longer than 1 s: stopped'
+    assert not Path(f'/proc/{first}').exists(), 'the worker over budget still runs'
+    started = wait_worker(rclpy_node, node, 2)
+    assert started[1] != first  # a new one, warm for the next request
+    assert node.proc.poll() is None
+    assert f'bag worker pid {first} killed' in node.output()
+
+
 # issue 9 for this node: parameters and a clean stop
 
 

@@ -156,6 +156,8 @@ class BagWorker:
         self.proc: subprocess.Popen[bytes] | None = None
         self.starts = 0
         """Children started so far [1]."""
+        self.served_by: int | None = None
+        """Process id of the child handed the last request."""
         self._lock = threading.Lock()
         self._closed = False
 
@@ -206,6 +208,7 @@ class BagWorker:
                 assert proc.stdin is not None
                 proc.stdin.write(_HEADER.pack(len(data)) + data)
                 proc.stdin.flush()
+                self.served_by = proc.pid
                 ack = self._read(proc, 1, deadline, stop, budget_s)
             except (OSError, ValueError):
                 ack = b''

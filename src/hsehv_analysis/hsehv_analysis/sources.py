@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .bagreader import BagSource, OpenBag, is_ros1_bag, open_bag
+from .bulkread import bulk_blocks
 from .errors import ConfigError, RecordingError, TopicNotFoundError, UnsupportedFormatError
 from .recording import Recording, parse_axes
 from .typestore import ACCEL_TYPES
@@ -193,6 +194,12 @@ def bag_streams(path: Path, options: SourceOptions) -> list[Stream]:
 def _first_frame(bag: OpenBag, conn: Any) -> str:
     deserialize = bag.store.deserialize_ros1 if bag.encoding == 'ros1' else bag.store.deserialize_cdr
     try:
+        blocks = bulk_blocks(bag.reader, [conn], None, store=bag.store) if bag.encoding == 'cdr' else None
+        if blocks is not None:  # the same first message, without rosbags' per-message merge
+            for block in blocks:
+                raw = block.buf[block.starts[0] : block.starts[0] + block.sizes[0]].tobytes()
+                return str(deserialize(raw, conn.msgtype).header.frame_id)
+            return ''
         for _, _, raw in bag.reader.messages(connections=[conn]):
             return str(deserialize(raw, conn.msgtype).header.frame_id)
     except Exception:  # noqa: BLE001 - a corrupt first message: the reader reports it later

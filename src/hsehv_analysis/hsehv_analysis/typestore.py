@@ -13,6 +13,7 @@ hsehv writes.
 from __future__ import annotations
 
 import os
+from collections import OrderedDict
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -171,9 +172,29 @@ def bag_typestore(connections: Iterable[Connection], *, default: Typestore | Non
     Types the bag defines are taken from the bag; types it does not define (old sqlite3 bags store
     none) and the types those use come from ``default`` (:func:`typestore` when None). A definition
     that does not parse is skipped, so that one odd topic cannot make the others unreadable.
+    The store is shared by every bag of the same definitions: do not register types into it.
     """
-    default = default if default is not None else typestore()
     connections = list(connections)
+    key = None
+    if default is None:  # bags of the same definitions share one store (and its compiled decoders)
+        key = tuple((c.msgtype, str(c.msgdef.format), c.msgdef.data) for c in connections)
+        if key in _BAG_STORES:
+            _BAG_STORES.move_to_end(key)
+            return _BAG_STORES[key]
+    store = _bag_typestore(connections, default if default is not None else typestore())
+    if key is not None:
+        _BAG_STORES[key] = store
+        while len(_BAG_STORES) > _BAG_STORES_KEPT:
+            _BAG_STORES.popitem(last=False)
+    return store
+
+
+_BAG_STORES: OrderedDict[tuple[tuple[str, str, str], ...], Typestore] = OrderedDict()
+_BAG_STORES_KEPT = 8
+"""Bag typestores kept, by the bag's definitions (the last used): building one compiles its decoders."""
+
+
+def _bag_typestore(connections: list[Connection], default: Typestore) -> Typestore:
     typs: dict[str, Any] = {}
     for conn in connections:
         try:

@@ -536,14 +536,13 @@ class Analyser(Node):
             resp.success, resp.message = False, 'the analyser is shutting down'
             return
         worker = self.bag_worker
-        pid = worker.pid
         try:
             reply = worker.run(request, float(self.params['bag_timeout']), stop=self.stopping)
         except BagTimeout as err:
-            self.get_logger().info(f'bag worker pid {pid} killed: over the time budget')
+            self.get_logger().info(f'bag worker pid {worker.served_by} killed: over the time budget')
             resp.success, resp.message = False, str(err)
             return
-        self.get_logger().info(f'bag request served by worker pid {pid if pid is not None else worker.pid}')
+        self.get_logger().info(f'bag request served by worker pid {worker.served_by}')
         resp.runs = [to_msg(r, req.path) for r in reply.runs]
         resp.success = reply.success
         resp.message = reply.message
