@@ -4,7 +4,7 @@ rosbags' reader hands out one message per Python call (MCAP: a heap merge over p
 sqlite3: one row per call through two generators). :func:`bulk_blocks` gives the same messages, in
 the same order, as :class:`Block`\\ s of thousands: every message of an MCAP chunk at once (the chunk
 decompressed as its record says, its message records located through the chunk's message index
-and checked against the records themselves), or ``fetchmany``-sized blocks of the very query rosbags
+and checked against the records themselves), or blocks of FETCH_ROWS rows of the very query rosbags
 runs on an sqlite3 file. The acceleration messages of a block are then decoded all at once at fixed
 offsets (:func:`hsehv_analysis.cdr.decode_at`); the sound messages (few) one by one.
 
@@ -38,8 +38,8 @@ from .typestore import FLOAT64
 ENABLED = True
 """Read rosbag2 bags in bulk where possible (False: always rosbags' per-message iterator)."""
 
-FETCH_ROWS = 65536
-"""sqlite3 rows fetched per block [1]."""
+FETCH_ROWS = 8192
+"""sqlite3 rows fetched per block [1] (about 3 MB of Imu messages: larger blocks only add memory)."""
 
 IntArray = npt.NDArray[np.int64]
 _MESSAGE = 0x05
