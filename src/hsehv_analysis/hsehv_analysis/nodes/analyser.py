@@ -505,7 +505,7 @@ class Analyser(Node):
         return resp
 
     def _analyse_bag(self, req: AnalyseBag.Request, resp: AnalyseBag.Response) -> None:
-        from hsehv_analysis.bagjob import BagRefused, BagRequest, BagTimeout, check_bag_entries
+        from hsehv_analysis.bagjob import BagRefused, BagRequest, BagTimeout, check_bag_entries, safe_message
         from hsehv_analysis.limits import load_presets
 
         try:
@@ -514,6 +514,15 @@ class Analyser(Node):
         except (PathRefused, BagRefused) as err:
             resp.success, resp.message = False, ' '.join(str(err).split())
             return
+        if path.is_dir():  # a folder that is no bag is refused here, as the worker would (no file read)
+            from hsehv_analysis.errors import AnalysisError
+            from hsehv_analysis.sources import detect_format
+
+            try:
+                detect_format(path)
+            except AnalysisError as err:
+                resp.success, resp.message = False, safe_message(err)
+                return
         mode = req.boundary_mode or self.options.boundaries.mode
         if mode not in ('velocity_plateau', 'jerk', 'distance'):
             resp.success, resp.message = False, 'boundary_mode must be velocity_plateau, jerk or distance'
