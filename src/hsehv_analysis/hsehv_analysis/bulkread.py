@@ -18,6 +18,7 @@ its records is walked record by record, as rosbags walks it (with rosbags' own e
 from __future__ import annotations
 
 import itertools
+import operator
 import struct
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -223,16 +224,22 @@ def _sqlite3_blocks(
         rows = list(itertools.islice(cur, FETCH_ROWS))
         if not rows:
             return
-        cids, logs, datas = zip(*rows)
-        sizes = np.fromiter(map(len, datas), dtype=np.int64, count=len(datas))
+        n = len(rows)
+        datas = list(map(_DATA, rows))
+        sizes = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+        logs = np.fromiter(map(_TIME, rows), dtype=np.int64, count=n)
         buf = np.frombuffer(b''.join(datas), dtype=np.uint8)
-        is_acc = np.isin(np.asarray(cids, dtype=np.int64), acc)
-        block = sound.block(buf, np.cumsum(sizes) - sizes, sizes, np.asarray(logs, dtype=np.int64), is_acc)
+        if acc.size == len(ids):  # no sound connection: every row is an acceleration message
+            is_acc = np.ones(n, dtype=bool)
+        else:
+            is_acc = np.isin(np.fromiter(map(_ID, rows), dtype=np.int64, count=n), acc)
+        block = sound.block(buf, np.cumsum(sizes) - sizes, sizes, logs, is_acc)
         if block.starts.size:
             yield block
 
 
-_U64 = struct.Struct('<Q')
+_ID, _TIME, _DATA = (operator.itemgetter(k) for k in range(3))
+"""The columns of the sqlite3 query's rows."""
 _HQ = struct.Struct('<HI')
 
 
