@@ -9,7 +9,9 @@ Sound: ``std_msgs/msg/Float64`` in dB(A), held from one message to the next.
 (:func:`hsehv_analysis.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
 without footer, an sqlite3 write-ahead log beside the database) is read up to its last complete
 message through :class:`hsehv_analysis.repair.CrashedBag`, with a warning that names the repair
-command. A message that cannot be decoded is counted and skipped.
+command. A message that cannot be decoded is counted and skipped. A rosbag2 MCAP or sqlite3 bag is
+read in bulk (:func:`hsehv_analysis.bulkread.bulk_blocks`: the same messages in the same order, in
+the same batches, thousands at a time); any other message by message.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ from rosbags.rosbag2 import Reader as Reader2
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
-from .bulkread import Block, bulk_blocks
-from .cdr import Encoding, decode_at, decode_batch, decode_carstate
+from .bulkread import Batch, Batches, bulk_blocks
+from .cdr import Encoding, decode_batch, decode_carstate
 from .errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
 from .kinematics import StreamClock
 from .recording import Recording, parse_axes
@@ -210,7 +212,7 @@ class BagSource:
             blocks = bulk_blocks(reader, acc, snd, store=bag.store) if bag.encoding == 'cdr' else None
             try:
                 if blocks is not None:  # the same messages in the same order, thousands at a time
-                    bulk = _BulkBatches(self, blocks)
+                    bulk = Batches(self, blocks)
                     for batch in bulk:
                         rec, origin = self._emit_arrays(*batch, axes, clock, origin, snd is not None)
                         if rec is not None:
@@ -273,7 +275,7 @@ class BagSource:
             batch = stamps, xyz, bad, np.asarray(logs, dtype=np.int64), np.asarray(sounds, dtype=np.float64)
         return self._emit_arrays(*batch, axes, clock, origin, has_sound)
 
-    def _decode_blocks(self, raws: list[bytes], sounds: FloatArray) -> _Batch:
+    def _decode_blocks(self, raws: list[bytes], sounds: FloatArray) -> Batch:
         """One batch of CarState blocks as samples (each block's stamps from its dt); all at the batch's last
         sound level."""
         stamps, xyz, nbad = decode_carstate(raws, store=self._store)
@@ -343,82 +345,6 @@ class BagSource:
         if self.far:
             out.append(f"{self.far} samples stamped far from the bag's clock dropped (poison stamps)")
         return out
-
-
-_Batch = tuple[npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.int64], FloatArray]
-"""Decoded messages: stamps [ns], (n, 3) x, y, z [m/s^2], malformed mask, log times [ns], sound levels."""
-
-
-class _BulkBatches:
-    """Blocks of a bag read in bulk (:mod:`hsehv_analysis.bulkread`) cut into the reader's batches.
-
-    Batches of ``chunk`` messages, as the per-message loop cuts them, so that every batch-wide rule
-    (all-zero stamps, CarState's sound level) and the malformed count at each batch are the same:
-    an undecodable sound message is counted when the batch after it is emitted. What is left at the
-    end (fewer than ``chunk`` messages) is the last batch (:meth:`last`).
-    """
-
-    def __init__(self, src: BagSource, blocks: Iterator[Block]) -> None:
-        self.src, self.blocks = src, blocks
-        self.parts: list[Any] = []
-
-    def __iter__(self) -> Iterator[_Batch]:
-        src, chunk = self.src, self.src.chunk
-        carstate = src.msgtype == CARSTATE
-        parts: list[Any] = []  # CarState: (raws, logs, levels); else decoded (stamps, xyz, bad, logs, levels)
-        held = taken = emitted = 0
-        sound_bad: list[int] = []  # acceleration messages before each undecodable sound message
-        for block in self.blocks:
-            sound_bad.extend((block.sound_bad + taken).tolist())
-            taken += block.starts.size
-            if carstate:
-                parts.append((block.raws(), block.log, block.level))
-            else:
-                st, xyz, bad = decode_at(
-                    src.msgtype, block.buf, block.starts, block.sizes, store=src._store, encoding='cdr'
-                )
-                parts.append((st, xyz, bad, block.log, block.level))
-            held += block.starts.size
-            while held >= chunk:
-                batch, parts = _split(parts, chunk)
-                held -= chunk
-                emitted += chunk
-                counted = [p for p in sound_bad if p < emitted]
-                sound_bad = [p for p in sound_bad if p >= emitted]
-                src.malformed += len(counted)
-                if carstate:
-                    raws = [r for part in batch for r in part[0]]
-                    yield src._decode_blocks(raws, np.concatenate([part[2] for part in batch]))
-                else:
-                    yield tuple(np.concatenate([part[k] for part in batch]) for k in range(5))  # type: ignore[misc]
-        self.src.malformed += len(sound_bad)  # all read before the last batch
-        self.parts = parts
-
-    def last(self) -> _Batch | None:
-        """The last batch (fewer than ``chunk`` messages), or None."""
-        parts, self.parts = self.parts, []
-        if not parts:
-            return None
-        if self.src.msgtype == CARSTATE:
-            raws = [r for part in parts for r in part[0]]
-            return self.src._decode_blocks(raws, np.concatenate([part[2] for part in parts]))
-        return tuple(np.concatenate([part[k] for part in parts]) for k in range(5))  # type: ignore[return-value]
-
-
-def _split(parts: list[Any], n: int) -> tuple[list[Any], list[Any]]:
-    """The first n messages of ``parts`` and the rest (each part a tuple of equally long sequences)."""
-    head: list[Any] = []
-    while n:
-        part = parts[0]
-        size = len(part[-1])
-        if size <= n:
-            head.append(parts.pop(0))
-            n -= size
-        else:
-            head.append(tuple(x[:n] for x in part))
-            parts[0] = tuple(x[n:] for x in part)
-            n = 0
-    return head, parts
 
 
 def acceleration_topics(path: Path | str) -> list[tuple[str, str, int]]:

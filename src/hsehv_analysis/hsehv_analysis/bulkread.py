@@ -6,7 +6,8 @@ the same order, as :class:`Block`\\ s of thousands: every message of an MCAP chu
 decompressed as its record says, its message records located through the chunk's message index
 and checked against the records themselves), or blocks of FETCH_ROWS rows of the very query rosbags
 runs on an sqlite3 file. The acceleration messages of a block are then decoded all at once at fixed
-offsets (:func:`hsehv_analysis.cdr.decode_at`); the sound messages (few) one by one.
+offsets (:func:`hsehv_analysis.cdr.decode_at`); the sound messages (few) one by one. :class:`Batches`
+cuts the blocks into the bag reader's batches, so that its per-batch rules hold unchanged.
 
 Only what gives exactly rosbags' order is read in bulk: MCAP files with a chunk index whose chunks
 do not overlap in time, sqlite3 files, bags without per-message compression. For anything else
@@ -33,8 +34,8 @@ from rosbags.rosbag2.storage_mcap import ChunkInfo, McapReader, decompress, read
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 from rosbags.typesys.store import Typestore
 
-from .cdr import Fields
-from .typestore import FLOAT64
+from .cdr import Fields, decode_at
+from .typestore import CARSTATE, FLOAT64
 
 ENABLED = True
 """Read rosbag2 bags in bulk where possible (False: always rosbags' per-message iterator)."""
@@ -43,6 +44,7 @@ FETCH_ROWS = 8192
 """sqlite3 rows fetched per block [1] (about 3 MB of Imu messages: larger blocks only add memory)."""
 
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
 _MESSAGE = 0x05
 _HEAD = 9 + 22
 """Bytes of an MCAP message record before its data: opcode, length, channel, sequence, two times."""
@@ -368,4 +370,80 @@ def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray, IntArray]:
     )
 
 
-__all__ = ['ENABLED', 'FETCH_ROWS', 'Block', 'bulk_blocks']
+Batch = tuple[npt.NDArray[np.int64], FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.int64], FloatArray]
+"""Decoded messages: stamps [ns], (n, 3) x, y, z [m/s^2], malformed mask, log times [ns], sound levels."""
+
+
+class Batches:
+    """Blocks of a bag read in bulk, cut into the batches of ``src`` (a ``bagreader.BagSource``).
+
+    Batches of ``chunk`` messages, as the per-message loop cuts them, so that every batch-wide rule
+    (all-zero stamps, CarState's sound level) and the malformed count at each batch are the same:
+    an undecodable sound message is counted when the batch after it is emitted. What is left at the
+    end (fewer than ``chunk`` messages) is the last batch (:meth:`last`).
+    """
+
+    def __init__(self, src: Any, blocks: Iterator[Block]) -> None:
+        self.src, self.blocks = src, blocks
+        self.parts: list[Any] = []
+
+    def __iter__(self) -> Iterator[Batch]:
+        src, chunk = self.src, self.src.chunk
+        carstate = src.msgtype == CARSTATE
+        parts: list[Any] = []  # CarState: (raws, logs, levels); else decoded (stamps, xyz, bad, logs, levels)
+        held = taken = emitted = 0
+        sound_bad: list[int] = []  # acceleration messages before each undecodable sound message
+        for block in self.blocks:
+            sound_bad.extend((block.sound_bad + taken).tolist())
+            taken += block.starts.size
+            if carstate:
+                parts.append((block.raws(), block.log, block.level))
+            else:
+                st, xyz, bad = decode_at(
+                    src.msgtype, block.buf, block.starts, block.sizes, store=src._store, encoding='cdr'
+                )
+                parts.append((st, xyz, bad, block.log, block.level))
+            held += block.starts.size
+            while held >= chunk:
+                batch, parts = _split(parts, chunk)
+                held -= chunk
+                emitted += chunk
+                counted = [p for p in sound_bad if p < emitted]
+                sound_bad = [p for p in sound_bad if p >= emitted]
+                src.malformed += len(counted)
+                if carstate:
+                    raws = [r for part in batch for r in part[0]]
+                    yield src._decode_blocks(raws, np.concatenate([part[2] for part in batch]))
+                else:
+                    yield tuple(np.concatenate([part[k] for part in batch]) for k in range(5))  # type: ignore[misc]
+        self.src.malformed += len(sound_bad)  # all read before the last batch
+        self.parts = parts
+
+    def last(self) -> Batch | None:
+        """The last batch (fewer than ``chunk`` messages), or None."""
+        parts, self.parts = self.parts, []
+        if not parts:
+            return None
+        if self.src.msgtype == CARSTATE:
+            raws = [r for part in parts for r in part[0]]
+            return self.src._decode_blocks(raws, np.concatenate([part[2] for part in parts]))
+        return tuple(np.concatenate([part[k] for part in parts]) for k in range(5))  # type: ignore[return-value]
+
+
+def _split(parts: list[Any], n: int) -> tuple[list[Any], list[Any]]:
+    """The first n messages of ``parts`` and the rest (each part a tuple of equally long sequences)."""
+    head: list[Any] = []
+    while n:
+        part = parts[0]
+        size = len(part[-1])
+        if size <= n:
+            head.append(parts.pop(0))
+            n -= size
+        else:
+            head.append(tuple(x[:n] for x in part))
+            parts[0] = tuple(x[n:] for x in part)
+            n = 0
+    return head, parts
+
+
+__all__ = ['ENABLED', 'FETCH_ROWS', 'Batch', 'Batches', 'Block', 'bulk_blocks']
