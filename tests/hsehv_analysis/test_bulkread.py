@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
 from hsehv_analysis import bagreader, bulkread
 from hsehv_analysis.analysis import iter_runs
@@ -89,9 +89,13 @@ def _write(
     *,
     msgtype: str = IMU,
     sound: bool = False,
+    compression: CompressionMode | None = None,
 ) -> Path:
     ts = typestore()
-    with Writer(path, version=9, storage_plugin=STORAGES[storage]) as w:
+    w = Writer(path, version=9, storage_plugin=STORAGES[storage])
+    if compression is not None:
+        w.set_compression(compression, CompressionFormat.ZSTD)
+    with w:
         conns = {'acc': w.add_connection('/car/imu', msgtype, typestore=ts)}
         if sound:
             conns['snd'] = w.add_connection('/car/sound', FLOAT64, typestore=ts)
@@ -248,3 +252,13 @@ def test_written_by_hsehv_with_sound_same_result(
     write_bag(tmp_path / 'b', tr.recording, storage=storage, sound_topic='/car/sound')
     slow, fast, taken = both(monkeypatch, tmp_path / 'b', sound_topic='/car/sound')
     assert taken == 2 and fast == slow
+
+
+@pytest.mark.parametrize('mode', [CompressionMode.STORAGE, CompressionMode.MESSAGE, CompressionMode.FILE])
+def test_zstd_compressed_bags_same_result(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, mode: Any) -> None:
+    """zstd chunks (MCAP storage compression) are read in bulk; per-message compression goes message by
+    message; a compressed file is read in bulk from rosbags' decompressed copy."""
+    bag = _write(tmp_path / 'z', 'mcap', _imu_rows(edit=_garbage), compression=mode)
+    slow, fast, taken = both(monkeypatch, bag)
+    assert taken == (0 if mode == CompressionMode.MESSAGE else 2)
+    assert fast == slow
