@@ -9,7 +9,9 @@ Sound: ``std_msgs/msg/Float64`` in dB(A), held from one message to the next.
 (:func:`hsehv_analysis.recordings.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
 without footer, an sqlite3 write-ahead log beside the database) is read up to its last complete
 message through :class:`hsehv_analysis.repair.CrashedBag`, with a warning that names the repair
-command. A message that cannot be decoded is counted and skipped.
+command. A message that cannot be decoded is counted and skipped. A rosbag2 MCAP or sqlite3 bag is
+read in bulk (:func:`hsehv_analysis.recordings.bulkread.bulk_blocks`: the same messages in the same order, in
+the same batches, thousands at a time); any other message by message.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 from rosbags.interfaces import Connection
 from rosbags.rosbag1 import Reader as Reader1
 from rosbags.rosbag2 import Reader as Reader2
@@ -28,12 +31,14 @@ from rosbags.typesys.store import Typestore
 
 from hsehv_analysis.errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
 from hsehv_analysis.iso.kinematics import StreamClock
+from hsehv_analysis.recordings.bulkread import Batch, Batches, bulk_blocks
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
 from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
 from hsehv_analysis.repair import CrashedBag, RepairError, needs_recovery, storage_file
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
+FloatArray = npt.NDArray[np.float64]
 
 
 class MessageReader(Protocol):
@@ -201,8 +206,15 @@ class BagSource:
             clock = StreamClock()  # as live: a poison stamp is dropped, it does not drop the rest
             origin = None
             conns = list(acc) + (list(snd) if snd else [])
+            blocks = bulk_blocks(reader, acc, snd, store=bag.store) if bag.encoding == 'cdr' else None
             try:
-                for conn, log_ns, raw in reader.messages(connections=conns):
+                if blocks is not None:  # the same messages in the same order, thousands at a time
+                    bulk = Batches(self, blocks)
+                    for batch in bulk:
+                        rec, origin = self._emit_arrays(*batch, axes, clock, origin, snd is not None)
+                        if rec is not None:
+                            yield rec
+                for conn, log_ns, raw in () if blocks is not None else reader.messages(connections=conns):
                     if conn.id in acc_ids:
                         raws.append(bytes(raw))
                         logs.append(log_ns)
@@ -222,6 +234,11 @@ class BagSource:
             except Exception as err:  # noqa: BLE001 - truncated or corrupt storage
                 msg = f'{self.path}: bag is corrupt or truncated ({type(err).__name__}: {_first_line(err)})'
                 raise RecordingError(msg) from None
+            last = bulk.last() if blocks is not None else None
+            if last is not None:
+                rec, origin = self._emit_arrays(*last, axes, clock, origin, snd is not None)
+                if rec is not None:
+                    yield rec
             if raws:
                 rec, origin = self._emit(raws, logs, sounds, axes, clock, origin, snd is not None)
                 if rec is not None:
@@ -249,20 +266,38 @@ class BagSource:
         has_sound: bool,
     ) -> tuple[Recording | None, float | None]:
         if self.msgtype == CARSTATE:
-            stamps, xyz, nbad = decode_carstate(raws, store=self._store)
-            self.malformed += nbad
-            log_ns = stamps.copy()
-            level = sounds[-1] if sounds else np.nan
-            sounds = [level] * stamps.size
-            bad = np.zeros(stamps.size, dtype=bool)
+            batch = self._decode_blocks(raws, np.asarray(sounds, dtype=np.float64))
         else:
             stamps, xyz, bad = decode_batch(self.msgtype, raws, store=self._store, encoding=self._encoding)
-            log_ns = np.asarray(logs, dtype=np.int64)
+            batch = stamps, xyz, bad, np.asarray(logs, dtype=np.int64), np.asarray(sounds, dtype=np.float64)
+        return self._emit_arrays(*batch, axes, clock, origin, has_sound)
+
+    def _decode_blocks(self, raws: list[bytes], sounds: FloatArray) -> Batch:
+        """One batch of CarState blocks as samples (each block's stamps from its dt); all at the batch's last
+        sound level."""
+        stamps, xyz, nbad = decode_carstate(raws, store=self._store)
+        self.malformed += nbad
+        level = sounds[-1] if sounds.size else np.nan
+        return stamps, xyz, np.zeros(stamps.size, dtype=bool), stamps.copy(), np.full(stamps.size, level)
+
+    def _emit_arrays(
+        self,
+        stamps: npt.NDArray[np.int64],
+        xyz: FloatArray,
+        bad: npt.NDArray[np.bool_],
+        log_ns: npt.NDArray[np.int64],
+        sounds: FloatArray,
+        axes: list[tuple[int, float]],
+        clock: StreamClock,
+        origin: float | None,
+        has_sound: bool,
+    ) -> tuple[Recording | None, float | None]:
+        """One batch of decoded messages (stamps [ns], x, y, z, malformed mask, log times, sound levels) as a
+        recording on the bag's clock."""
         if bad.any():
             self.malformed += int(bad.sum())
             good = ~bad
-            stamps, xyz, log_ns = stamps[good], xyz[good], log_ns[good]
-            sounds = list(np.asarray(sounds)[good])
+            stamps, xyz, log_ns, sounds = stamps[good], xyz[good], log_ns[good], sounds[good]
         if self.stamp == 'log':
             stamps = log_ns
         elif np.all(stamps == 0):
@@ -272,11 +307,11 @@ class BagSource:
         if stamps.size == 0:
             return None, origin
         # One clock: samples going back or repeating a stamp, and stamps far from the clock, dropped.
-        stamps, rows = clock.push(stamps, np.column_stack([xyz, np.asarray(sounds, dtype=np.float64)]))
+        stamps, rows = clock.push(stamps, np.column_stack([xyz, sounds]))
         self.out_of_order, self.far = clock.out_of_order, clock.far
         if stamps.size == 0:
             return None, origin
-        xyz, sounds = rows[:, :3], list(rows[:, 3])
+        xyz, level = rows[:, :3], rows[:, 3]
         t = stamps.astype(np.float64) * 1e-9
         if origin is None:
             origin = float(t[0])
@@ -286,7 +321,7 @@ class BagSource:
             x=cols[0],
             y=cols[1],
             z=cols[2],
-            sound=np.asarray(sounds, dtype=np.float64) if has_sound else None,
+            sound=np.array(level, dtype=np.float64) if has_sound else None,
             source=str(self.path),
             origin=origin,
         )
