@@ -1,4 +1,5 @@
-"""The warm bag worker (hsehv_analysis.recordings.bagjob.BagWorker): one process for many requests, isolated still.
+"""The warm bag worker (hsehv_analysis.recordings.bagjob.BagWorker): one process for many requests,
+isolated still.
 
 A call pays for its bag, not for an interpreter: two requests are served by the same child; a child
 killed between requests is replaced and the next request answered; a request over its budget kills

@@ -6,7 +6,8 @@ the same order, as :class:`Block`\\ s of thousands: every message of an MCAP chu
 decompressed as its record says, its message records located through the chunk's message index
 and checked against the records themselves), or blocks of FETCH_ROWS rows of the very query rosbags
 runs on an sqlite3 file. The acceleration messages of a block are then decoded all at once at fixed
-offsets (:func:`hsehv_analysis.recordings.cdr.decode_at`); the sound messages (few) one by one. :class:`Batches`
+offsets (:func:`hsehv_analysis.recordings.cdr.decode_at`); the sound messages (few) one by one.
+:class:`Batches`
 cuts the blocks into the bag reader's batches, so that its per-batch rules hold unchanged.
 
 Only what gives exactly rosbags' order is read in bulk: MCAP files with a chunk index whose chunks
