@@ -8,7 +8,7 @@ Sound: ``std_msgs/msg/Float64`` in dB(A), held from one message to the next.
 (:mod:`hsehv_analysis.recordings.cdr`) with the message definitions the bag carries
 (:func:`hsehv_analysis.recordings.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
 without footer, an sqlite3 write-ahead log beside the database) is read up to its last complete
-message through :class:`hsehv_analysis.repair.CrashedBag`, with a warning that names the repair
+message through :class:`hsehv_analysis.recordings.repair.CrashedBag`, with a warning that names the repair
 command. A message that cannot be decoded is counted and skipped.
 """
 
@@ -31,7 +31,7 @@ from hsehv_analysis.iso.kinematics import StreamClock
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
 from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
-from hsehv_analysis.repair import CrashedBag, RepairError, needs_recovery, storage_file
+from hsehv_analysis.recordings.repair import CrashedBag, RepairError, needs_recovery, storage_file
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
 

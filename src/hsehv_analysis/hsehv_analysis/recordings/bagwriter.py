@@ -41,7 +41,7 @@ from hsehv_analysis.recordings.typestore import (
     make_message,
     typestore,
 )
-from hsehv_analysis.repair import RESERVE_NAME, RepairError, repair, repair_hint
+from hsehv_analysis.recordings.repair import RESERVE_NAME, RepairError, repair, repair_hint
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage names accepted by the writers."""
