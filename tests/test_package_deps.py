@@ -22,7 +22,7 @@ ROSDEP_KEY = {
     'dask': 'python3-dask',
     'distributed': 'python3-distributed',
     'pyarrow': 'python3-pyarrow',
-    'ruamel': 'python3-ruamel.yaml',
+    'mcap': 'python3-mcap-pip',
 }
 """Python import name -> rosdep key, for imports that are not ROS packages of the same name."""
 PYTHON_PACKAGES = sorted(p.parent.name for p in SRC.glob('*/setup.py'))

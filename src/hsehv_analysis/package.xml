@@ -25,7 +25,7 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
-  <exec_depend>python3-ruamel.yaml</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-jsonschema</test_depend>
 
