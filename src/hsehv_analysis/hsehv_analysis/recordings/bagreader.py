@@ -30,8 +30,8 @@ from hsehv_analysis.errors import RecordingError, TopicNotFoundError, Unsupporte
 from hsehv_analysis.iso.kinematics import StreamClock
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
-from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
 from hsehv_analysis.recordings.repair import CrashedBag, RepairError, needs_recovery, storage_file
+from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
 

@@ -33,6 +33,7 @@ from rosbags.typesys.store import Typestore
 from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
 from hsehv_analysis.recordings.cdr import layout
 from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.repair import RESERVE_NAME, RepairError, repair, repair_hint
 from hsehv_analysis.recordings.typestore import (
     CARSTATE,
     FLOAT64,
@@ -41,7 +42,6 @@ from hsehv_analysis.recordings.typestore import (
     make_message,
     typestore,
 )
-from hsehv_analysis.recordings.repair import RESERVE_NAME, RepairError, repair, repair_hint
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage names accepted by the writers."""
