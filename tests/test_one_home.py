@@ -74,6 +74,7 @@ def _parser_classes() -> set[str]:
 
 
 CORE = 'hsehv_core/hsehv_core/'
+IDENTIFY = 'hsehv_opt/hsehv_opt/identify/'
 ROWS: list[tuple[str, str, set[str], set[str]]] = [
     # (row of the table, what is looked for, where it is found, where it may be)
     (
@@ -186,6 +187,18 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         {'hsehv_opt/hsehv_opt/config.py'},
     ),
     ('Dask client', 'LocalCluster(', _code_matches(r'\bLocalCluster\('), {CORE + 'cluster.py'}),
+    (
+        'output-only modes',
+        'def estimate_modes / def output_only_modes',
+        _defined('estimate_modes') | _defined('output_only_modes'),
+        {'hsehv_analysis/hsehv_analysis/diagnosis/modal.py', 'hsehv_opt/hsehv_opt/identify/model.py'},
+    ),
+    (
+        'Welch PSD of the constant-speed part',
+        'signal.welch(',
+        _code_matches(r'\bwelch\('),
+        {r for r in MODULES if r.startswith(('hsehv_analysis/hsehv_analysis/diagnosis/', IDENTIFY))},
+    ),
 ]
 
 
