@@ -196,10 +196,10 @@ def undeclared(src: Path) -> dict[str, list[str]]:
     out = {}
     for setup in sorted(src.glob('*/setup.py')):
         package = setup.parent.name
-        declared = deps._declared(package)  # noqa: SLF001 - the test module's own helpers, reused
+        declared = deps._declared(package)  # the test module's own helpers, reused
         missing = [
             f'{deps.ROSDEP_KEY.get(n, n)} ({w})'
-            for n, w in sorted(deps._imports(package).items())  # noqa: SLF001
+            for n, w in sorted(deps._imports(package).items())
             if deps.ROSDEP_KEY.get(n, n) not in declared
         ]
         if missing:

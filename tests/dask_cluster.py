@@ -81,7 +81,7 @@ class DaskCluster:
         def ready() -> bool:
             try:
                 status = self.client.run(_status, nanny=True)
-            except Exception:  # noqa: BLE001 - a nanny in the middle of a restart
+            except Exception:  # a nanny in the middle of a restart
                 return False
             return len(status) == self.n and all(v == 'running' for v in status.values()) and \
                 len(self.client.scheduler_info(n_workers=-1)['workers']) == self.n

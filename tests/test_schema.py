@@ -52,7 +52,7 @@ def cli_json(module: str, *args: str) -> dict:
 
 
 def test_schema_files_are_schemas_and_every_name_has_one() -> None:
-    from hsehv_core import schema  # noqa: PLC0415
+    from hsehv_core import schema
 
     names = {v for k, v in vars(schema).items() if k.isupper()}
     for name in names:
@@ -88,7 +88,7 @@ def test_schema_fails_on_renamed_missing_or_unknown_keys(eva_doc: dict) -> None:
         edit(doc)
         return doc
 
-    run = lambda d: d['runs'][0]  # noqa: E731
+    run = lambda d: d['runs'][0]
     cases = {
         'renamed': lambda d: run(d)['boundaries'].update(
             times=run(d)['boundaries'].pop('times_from_first_sample_s')
@@ -112,8 +112,8 @@ def test_schema_fails_on_renamed_missing_or_unknown_keys(eva_doc: dict) -> None:
 
 
 def test_ride_json_of_a_bag(tmp_path: Path) -> None:
-    from hsehv_analysis.recordings.bagwriter import write_bag  # noqa: PLC0415
-    from hsehv_analysis.recordings.synthetic import trip  # noqa: PLC0415
+    from hsehv_analysis.recordings.bagwriter import write_bag
+    from hsehv_analysis.recordings.synthetic import trip
 
     write_bag(tmp_path / 'bag', trip(fs=256.0, cruise=8.0, seed=3).recording, sound_topic='/car/sound')
     doc = valid(cli_json('hsehv_analysis', str(tmp_path / 'bag'), '--json'))
@@ -147,12 +147,12 @@ def test_optimiser_and_simulator_json() -> None:
 
 @pytest.mark.slow
 def test_optimise_and_identify_json(tmp_path: Path) -> None:
-    from hsehv_opt.samples import write_samples  # noqa: PLC0415
-    from hsehv_opt.table2 import load_table2  # noqa: PLC0415
-    from hsehv_sim.car import KLK2  # noqa: PLC0415
-    from hsehv_sim.motion import JerkLimitedTrip  # noqa: PLC0415
-    from hsehv_sim.rail import GuideRailProfile  # noqa: PLC0415
-    from hsehv_sim.ride import simulate_ride  # noqa: PLC0415
+    from hsehv_opt.samples import write_samples
+    from hsehv_opt.table2 import load_table2
+    from hsehv_sim.car import KLK2
+    from hsehv_sim.motion import JerkLimitedTrip
+    from hsehv_sim.rail import GuideRailProfile
+    from hsehv_sim.ride import simulate_ride
 
     t2 = load_table2()
     write_samples(tmp_path / 't2.csv', t2.x_si, t2.d1)
@@ -201,8 +201,8 @@ def test_optimise_and_identify_json(tmp_path: Path) -> None:
 def test_ride_quality_json_of_the_demo() -> None:
     """The demo's ride_quality/*.json: a RideQuality message (every field) with its schema name."""
     msgs = pytest.importorskip('hsehv_msgs.msg')
-    from hsehv_bringup.report import message_to_dict  # noqa: PLC0415
-    from hsehv_core.schema import RIDE_QUALITY, tagged  # noqa: PLC0415
+    from hsehv_bringup.report import message_to_dict
+    from hsehv_core.schema import RIDE_QUALITY, tagged
 
     msg = msgs.RideQuality(source='ride.mcap', run_index=2, complete=True, warnings=['a warning'])
     msg.header.frame_id = 'car'

@@ -191,7 +191,7 @@ def test_worker_killed_mid_sweep_same_result(cluster):
     def go() -> None:
         try:
             result['d1'] = evaluate(space, cfg.objective, sim, x, load, chunk=200, client=cluster.client)
-        except BaseException as exc:  # noqa: BLE001 - reported below
+        except BaseException as exc:  # reported below
             result['exc'] = exc
 
     pids = cluster.worker_pids()

@@ -129,7 +129,7 @@ def one_round(index: int, *, env: dict[str, str], log_dir: Path, node) -> list[s
             if not answer.success:
                 return [f'round {index}: optimisation failed: {answer.message}']
         simulator, optimiser = by_name['simulator'], by_name['optimiser']
-        running = lambda: 'trip 1 (id' in simulator.output() and 'ready:' in optimiser.output()  # noqa: E731
+        running = lambda: 'trip 1 (id' in simulator.output() and 'ready:' in optimiser.output()
         if not wait_for(running, START_TIMEOUT):
             return [f'round {index}: graph not running\n{by_name["rail_profile"].output()}']
         time.sleep(0.2 * (index % 5))  # the signal lands at different moments of the trip
@@ -173,7 +173,7 @@ def test_graph_stops_clean_within_2_s_every_time(ros_env_for, tmp_path, rclpy_no
         for index in range(first, ROUNDS, PARALLEL):
             try:
                 found = one_round(index, env=env, log_dir=tmp_path / f'round{index}', node=rclpy_node)
-            except Exception as exc:  # noqa: BLE001 - reported with the other rounds' problems
+            except Exception as exc:  # reported with the other rounds' problems
                 found = [f'round {index}: {type(exc).__name__}: {exc}']
             with lock:
                 problems.extend(found)

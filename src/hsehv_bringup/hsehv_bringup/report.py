@@ -244,7 +244,7 @@ def write_outputs(
         'front_size': len(opt.pareto),
         'message': opt.message,
     }
-    rel = lambda p: p.relative_to(out).as_posix()  # noqa: E731
+    rel = lambda p: p.relative_to(out).as_posix()
     md = [
         '# hsehv study: the KLK2 of Qiu et al. (2020), end to end over ROS 2',
         '',

@@ -78,10 +78,10 @@ def serve(fd: int) -> None:
             return
         try:
             conn.send(('ok', np.asarray(model.d1(x, load), float)))
-        except Exception as exc:  # noqa: BLE001 - handed to the caller, which raises it
+        except Exception as exc:  # handed to the caller, which raises it
             try:
                 conn.send(('error', exc))
-            except Exception:  # noqa: BLE001 - an exception that does not pickle
+            except Exception:  # an exception that does not pickle
                 conn.send(('error', OptimiserError(f'{type(exc).__name__}: {exc}')))
 
 

@@ -141,7 +141,7 @@ def _run(
         if context is not None:
             try:
                 context.destroy()  # the DDS participant goes now, its peers told, not at exit
-            except Exception:  # noqa: BLE001, S110 - the process ends anyway
+            except Exception:  # the process ends anyway
                 pass
     return 0
 

@@ -160,7 +160,7 @@ def check_topic_name(name: str, what: str) -> str:
     try:
         validate_topic_name(name)
         validate_full_topic_name(expand_topic_name(name, 'node', '/'))
-    except Exception as exc:  # noqa: BLE001 - rclpy raises its own types (InvalidTopicNameException, ValueError)
+    except Exception as exc:  # rclpy raises its own types (InvalidTopicNameException, ValueError)
         lines = str(exc).splitlines()
         reason = lines[0].removeprefix('Invalid topic name: ').rstrip(':') if lines else type(exc).__name__
         reason = reason.split(', at /')[0]  # rcl's source location

@@ -81,5 +81,5 @@ def open_new(path: Path, *, overwrite: bool = False, newline: str | None = None)
     OSError (FileExistsError, or ELOOP for a symlink) otherwise."""
     flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_TRUNC if overwrite else os.O_EXCL)
     fd = os.open(path, flags, 0o644)
-    return open(fd, 'w', newline=newline)  # noqa: SIM115 - the caller closes it
+    return open(fd, 'w', newline=newline)  # the caller closes it
 

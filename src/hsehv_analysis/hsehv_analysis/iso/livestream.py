@@ -198,7 +198,7 @@ def decode_carstate_blocks(raws: Sequence[bytes]) -> CarStateBatch:
                 trip_samples[i] = int(msg.trip_samples)
                 first[i] = int(msg.first_sequence)
                 ys[i], zs[i] = yv, zv
-            except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
+            except Exception:  # any decoding failure is a malformed message
                 bad[i] = True
     keep = ~bad
     return CarStateBatch(

@@ -320,7 +320,7 @@ class RawIntake:
                     self.ready.set()
                 else:
                     self.last_empty = time.monotonic()
-        except Exception as err:  # noqa: BLE001 - a take during shutdown, or the context gone
+        except Exception as err:  # a take during shutdown, or the context gone
             if not self._stop and rclpy.ok(context=self.context):
                 self.error = f'{type(err).__name__}: {err}'
         finally:
@@ -345,7 +345,7 @@ class RawIntake:
         self._stop = True
         try:
             self._wake.trigger()
-        except Exception:  # noqa: BLE001, S110 - the context is already shut down: nothing to wake
+        except Exception:  # the context is already shut down: nothing to wake
             pass
         self.thread.join(2.0)
 
@@ -470,7 +470,7 @@ class Analyser(Node):
                     pp = self.live.live_pkpk(float(self.params['live_window']))
                     if math.isfinite(pp):
                         self.live_pub.publish(Float64(data=float(pp)))
-            except Exception as err:  # noqa: BLE001 - the analysis thread must survive any bad batch
+            except Exception as err:  # the analysis thread must survive any bad batch
                 if self.stopping.is_set() or not rclpy.ok(context=self.context):
                     break  # stopping: the publishers went with the context
                 log.error(f'analysis of a batch failed: {type(err).__name__}: {err}')
@@ -503,7 +503,7 @@ class Analyser(Node):
             return resp
         try:
             self._analyse_bag(req, resp)
-        except Exception as err:  # noqa: BLE001 - the service must always answer
+        except Exception as err:  # the service must always answer
             resp.success = False
             resp.message = safe_message(err)
         finally:

@@ -88,7 +88,7 @@ class DiagnosisPublisher:
             self.pub.publish(msg)
             with self.lock:
                 self.published += 1
-        except Exception as err:  # noqa: BLE001 - a failed diagnosis is logged, the node keeps running
+        except Exception as err:  # a failed diagnosis is logged, the node keeps running
             with self.lock:
                 self.failed += 1
             self.node.get_logger().error(f'run {run.index} not diagnosed: {type(err).__name__}: {err}')

@@ -117,7 +117,7 @@ class Recorder(Node):
         for topic in self.topics:
             try:
                 self.full_names.append(self.resolve_topic_name(topic))
-            except Exception:  # noqa: BLE001 - rclpy raises its own exception types for invalid names
+            except Exception:  # rclpy raises its own exception types for invalid names
                 raise ParameterError(f'parameter topics: {topic!r} is not a valid topic name') from None
         self.qos = stream_qos(p['reliability'])
         out = p['output'] or time.strftime('recording_%Y%m%d_%H%M%S')

@@ -124,7 +124,7 @@ def analyse_bag(request: BagRequest) -> BagReply:
         if len(topics) > 1:
             text += f' on {", ".join(topics)}'
         return BagReply(True, text, runs)
-    except Exception as err:  # noqa: BLE001 - the reply must always come
+    except Exception as err:  # the reply must always come
         return BagReply(False, safe_message(err))
 
 
@@ -166,8 +166,8 @@ class BagJob:
         if self.proc.returncode != 0 or not out:
             return BagReply(False, f'bag analysis failed (worker exit code {self.proc.returncode})')
         try:
-            reply = pickle.loads(out)  # noqa: S301 - our own child's output
-        except Exception as err:  # noqa: BLE001
+            reply = pickle.loads(out)  # our own child's output
+        except Exception as err:
             return BagReply(False, f'bag analysis reply unreadable ({type(err).__name__})')
         return reply if isinstance(reply, BagReply) else BagReply(False, 'bag analysis reply unreadable')
 
@@ -183,7 +183,7 @@ class BagJob:
 
 def main() -> None:
     """Child side: a pickled BagRequest on stdin, the pickled BagReply on stdout."""
-    request = pickle.loads(sys.stdin.buffer.read())  # noqa: S301 - from our own parent
+    request = pickle.loads(sys.stdin.buffer.read())  # from our own parent
     reply = analyse_bag(request)
     sys.stdout.buffer.write(pickle.dumps(reply))
     sys.stdout.buffer.flush()
@@ -192,6 +192,6 @@ def main() -> None:
 if __name__ == '__main__':
     # run the copy imported under its own name, so that the reply pickles as
     # hsehv_analysis.recordings.bagjob.BagReply
-    from hsehv_analysis.recordings.bagjob import main as _main  # noqa: PLW0406
+    from hsehv_analysis.recordings.bagjob import main as _main
 
     _main()

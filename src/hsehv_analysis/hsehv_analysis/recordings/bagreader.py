@@ -111,7 +111,7 @@ def open_bag(path: Path) -> OpenBag:
         raise
     except RecordingError:
         raise
-    except Exception as err:  # noqa: BLE001 - rosbags raises many kinds on corrupt input
+    except Exception as err:  # rosbags raises many kinds on corrupt input
         msg = f'{path}: not a readable bag ({type(err).__name__}: {_first_line(err)})'
         raise RecordingError(msg) from None
     return OpenBag(reader, 'cdr', bag_typestore(reader.connections), warnings)
@@ -215,11 +215,11 @@ class BagSource:
                     else:
                         try:
                             level = float(deserialize(raw, FLOAT64).data)
-                        except Exception:  # noqa: BLE001
+                        except Exception:
                             self.malformed += 1
             except (RecordingError, GeneratorExit):
                 raise
-            except Exception as err:  # noqa: BLE001 - truncated or corrupt storage
+            except Exception as err:  # truncated or corrupt storage
                 msg = f'{self.path}: bag is corrupt or truncated ({type(err).__name__}: {_first_line(err)})'
                 raise RecordingError(msg) from None
             if raws:

@@ -129,7 +129,7 @@ class BagWriter:
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
         try:
             self._writer.open()
-        except Exception as err:  # noqa: BLE001 - mkdir or file creation refused after the checks
+        except Exception as err:  # mkdir or file creation refused after the checks
             msg = f'cannot create {self.path}: {getattr(err, "strerror", None) or err}'
             raise OutputPathError(msg) from None
         self._reserve = self.path / RESERVE_NAME

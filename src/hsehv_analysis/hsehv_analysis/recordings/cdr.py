@@ -146,7 +146,7 @@ def decode_batch(
         for i in idx:
             try:
                 ns, x, y, z = extract(msgtype, deserialize(raws[i], msgtype))
-            except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
+            except Exception:  # any decoding failure is a malformed message
                 bad[i] = True
                 continue
             out_t[i] = ns
@@ -171,7 +171,7 @@ def decode_carstate(
             z = np.asarray(msg.car_acceleration, dtype=np.float64)
             if y.size != z.size:
                 raise ValueError('array lengths differ')
-        except Exception:  # noqa: BLE001 - malformed message
+        except Exception:  # malformed message
             bad += 1
             continue
         stamps.append(ns0 + np.round(np.arange(y.size) * float(msg.dt) * 1e9).astype(np.int64))

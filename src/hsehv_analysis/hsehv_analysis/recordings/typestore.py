@@ -116,7 +116,7 @@ def register_installed(store: Typestore, msgtype: str) -> None:
 
 def typestore() -> Typestore:
     """The Jazzy typestore with every hsehv_msgs message registered (when the definitions are found)."""
-    global _TYPESTORE  # noqa: PLW0603
+    global _TYPESTORE
     if _TYPESTORE is None:
         store = get_typestore(STORE)
         dirs = _msg_dirs('hsehv_msgs')

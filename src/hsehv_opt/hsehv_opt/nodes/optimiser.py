@@ -445,7 +445,7 @@ class OptimiserNode(Node):
                 out.success = False
                 out.message = f'failed: {one_line(exc)}'
                 return 'aborted'
-            except Exception as exc:  # noqa: BLE001 - report, keep serving
+            except Exception as exc:  # report, keep serving
                 progress('failed')
                 self.get_logger().error(f'optimisation failed: {exc!r}')
                 out.success = False
@@ -531,7 +531,7 @@ class OptimiserNode(Node):
                 goal_handle.canceled()
             else:
                 goal_handle.abort()
-        except Exception as exc:  # noqa: BLE001 - the context went down with a signal
+        except Exception as exc:  # the context went down with a signal
             if not self.closing:
                 raise
             self.get_logger().debug(f'goal not finished at shutdown: {exc}')

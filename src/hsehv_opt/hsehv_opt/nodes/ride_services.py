@@ -119,7 +119,7 @@ class RideServices:
             resp.message = f'refused: {safe_reason(text, exc)}'
             self.node.get_logger().warning(resp.message)
             return resp
-        except Exception as exc:  # noqa: BLE001 - report by kind, keep serving
+        except Exception as exc:  # report by kind, keep serving
             resp.message = f'failed: {safe_reason(text, exc)}'
             self.node.get_logger().error(resp.message)
             return resp

@@ -74,7 +74,7 @@ def _digest(msgtype: str, msgdef: MessageDefinition) -> str:
     try:
         conn = Connection(0, '', msgtype, msgdef, '', 0, ConnectionExtRosbag2('cdr', []), None)
         return bag_typestore([conn]).hash_rihs01(msgtype)
-    except Exception:  # noqa: BLE001 - a type without definition has no hash to give
+    except Exception:  # a type without definition has no hash to give
         return ''
 
 
