@@ -17,16 +17,8 @@ def from_ns(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def to_msg(seconds: float) -> Time:
-    """The stamp of ``seconds`` [s], rounded to the nearest nanosecond."""
-    return from_ns(round(seconds * NS_PER_S))
-
-
 def to_ns(stamp: Time) -> int:
     """Integer nanoseconds of a stamp."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
-def to_seconds(stamp: Time) -> float:
-    """Seconds of a stamp [s]."""
-    return stamp.sec + stamp.nanosec * 1e-9

@@ -111,11 +111,6 @@ class JerkLimitedTrip:
         """Whole trip including both dwells [s]."""
         return float(sum(d for d, _ in self._segments))
 
-    @property
-    def peak_speed(self) -> float:
-        """Speed actually reached [m/s]."""
-        return float(np.max(np.abs(self.state(np.linspace(0, self.duration, 20001))[1])))
-
     def boundaries(self) -> tuple[float, float, float, float]:
         """Times of departure, end of acceleration, start of deceleration and arrival [s]."""
         t0 = self.dwell

@@ -11,16 +11,6 @@ import numpy as np
 from .car import CarParameters, geometry_matrix, shoe_input_matrix
 
 
-def _inv2(a: np.ndarray) -> np.ndarray:
-    det = a[..., 0, 0] * a[..., 1, 1] - a[..., 0, 1] * a[..., 1, 0]
-    inv = np.empty_like(a)
-    inv[..., 0, 0] = a[..., 1, 1] / det
-    inv[..., 1, 1] = a[..., 0, 0] / det
-    inv[..., 0, 1] = -a[..., 0, 1] / det
-    inv[..., 1, 0] = -a[..., 1, 0] / det
-    return inv
-
-
 def design_arrays(k, c, l1, l2, *, m, J, load=0.0):
     """Broadcast design parameters to one shape; returns (shape, M^-1 (..,2,2), K, C, B)."""
     k, c, l1, l2, m, J, load = np.broadcast_arrays(*(np.asarray(v, dtype=float)

@@ -358,19 +358,6 @@ class LiveAnalysis:
             stamps, xyz = stamps[~bad], xyz[~bad]
         return self._feed_samples(stamps, xyz, level)
 
-    def feed_samples(
-        self, stamps_ns: npt.ArrayLike, xyz: npt.ArrayLike, level: float = math.nan
-    ) -> list[RunResult]:
-        """Take decoded samples (stamps [ns], (n, 3) source-axis accelerations [m/s^2])."""
-        stamps = np.asarray(stamps_ns, dtype=np.int64)
-        rows = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-        self.received += stamps.size
-        bad = ~np.all(np.isfinite(rows), axis=1)
-        if bad.any():
-            self.malformed += int(bad.sum())
-            stamps, rows = stamps[~bad], rows[~bad]
-        return self._feed_samples(stamps, rows, level)
-
     def idle(self) -> list[RunResult]:
         """The stream fell silent: finish the run in progress and start afresh with the next data."""
         out: list[RunResult] = []

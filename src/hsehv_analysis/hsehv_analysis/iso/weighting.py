@@ -21,8 +21,9 @@ Two discretisations are offered:
     sqrt(f5 f6)). At 256 Hz the cascade meets |H| within 0.5 % from 0.1 to 16 Hz; near and above
     about 40 Hz no bilinear design follows the analog 100 Hz band limit, so use >= 512 Hz live.
 
-The motion low-pass (boundaries, velocity, jerk) is a 2nd-order Butterworth at 10 Hz: offline it
-is applied forwards and backwards (zero phase, 4th-order magnitude), live causally once.
+The motion low-pass (boundaries, velocity, jerk) is a 2nd-order Butterworth at 10 Hz, applied
+forwards and backwards (zero phase, 4th-order magnitude) to every run, live runs included: the live
+analyser filters a run once it has closed, through the same analysis as a recording.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ PAD_S = 8.0
 MOTION_CUTOFF_HZ = 10.0
 """Corner frequency of the motion low-pass [Hz]."""
 
-MOTION_FILTER = 'butterworth-2 10 Hz (offline forward-backward, live causal)'
+MOTION_FILTER = 'butterworth-2 10 Hz (forward-backward, zero phase; live runs too, once closed)'
 """Description of the motion low-pass, reported with every result."""
 
 
@@ -222,11 +223,6 @@ class Biquads:
         """Return the live filter of a weighting."""
         return cls(digital_sos(params, fs))
 
-    @classmethod
-    def motion(cls, fs: float) -> Biquads:
-        """Return the live motion low-pass."""
-        return cls(motion_sos(fs))
-
     def __call__(self, chunk: npt.ArrayLike) -> FloatArray:
         """Filter the next chunk of samples."""
         y, self.zi = signal.sosfilt(self.sos, np.asarray(chunk, dtype=np.float64), zi=self.zi)
@@ -237,5 +233,5 @@ def digital_response(
     params: WeightingParams | str, fs: float, freq: npt.ArrayLike
 ) -> npt.NDArray[np.complex128]:
     """Return the response of the live cascade at frequencies freq [Hz]."""
-    _, h = signal.sosfreqz(digital_sos(params, fs), worN=np.asarray(freq, dtype=np.float64), fs=fs)
+    _, h = signal.freqz_sos(digital_sos(params, fs), worN=np.asarray(freq, dtype=np.float64), fs=fs)
     return h

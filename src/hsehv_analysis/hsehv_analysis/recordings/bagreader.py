@@ -14,10 +14,10 @@ command. A message that cannot be decoded is counted and skipped.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 from rosbags.interfaces import Connection
@@ -34,18 +34,6 @@ from hsehv_analysis.recordings.repair import CrashedBag, RepairError, needs_reco
 from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
-
-
-class MessageReader(Protocol):
-    """What BagSource needs of a bag reader (rosbags' rosbag1 and rosbag2 readers, CrashedBag)."""
-
-    connections: Sequence[Connection]
-
-    def messages(self, connections: Sequence[Connection] = ...) -> Iterator[tuple[Connection, int, bytes]]:
-        """(connection, log time [ns], raw data) of the messages on ``connections``."""
-
-    def close(self) -> None:
-        """Release the bag."""
 
 
 def is_ros1_bag(path: Path) -> bool:
@@ -309,18 +297,4 @@ class BagSource:
         return out
 
 
-def acceleration_topics(path: Path | str) -> list[tuple[str, str, int]]:
-    """(topic, type, message count) of every acceleration topic in the bag at ``path``."""
-    bag = open_bag(Path(path))
-    try:
-        found: dict[str, tuple[str, int]] = {}
-        for c in bag.reader.connections:
-            if c.msgtype in ACCEL_TYPES:
-                _, n = found.get(c.topic, (c.msgtype, 0))
-                found[c.topic] = (c.msgtype, n + c.msgcount)
-        return [(t, typ, n) for t, (typ, n) in sorted(found.items())]
-    finally:
-        bag.reader.close()
-
-
-__all__ = ['BagSource', 'OpenBag', 'acceleration_topics', 'is_ros1_bag', 'open_bag']
+__all__ = ['BagSource', 'OpenBag', 'is_ros1_bag', 'open_bag']
