@@ -127,3 +127,20 @@ def test_metadata_yaml_by_pyyaml_reads_as_rosbags_reads_it(tmp_path: Path) -> No
     assert info['topics_with_message_count'][0]['topic_metadata']['offered_qos_profiles'][0]['history'] == (
         'keep_last'
     )
+
+
+def test_a_record_whose_field_runs_past_its_end_ends_the_readable_part(tmp_path: Path) -> None:
+    from mcap.records import Header
+
+    from hsehv_analysis.recordings.repair.mcap_scan import record_bytes, scan_mcap
+
+    head = b'\x89MCAP0\r\n' + record_bytes(Header(profile='ros2', library='test'))
+    # a schema record whose data claims 100 bytes where 5 are left: not a schema, though its length fits
+    content = (1).to_bytes(2, 'little') + b''.join(len(t).to_bytes(4, 'little') + t for t in (b'a', b'b'))
+    content += (100).to_bytes(4, 'little') + b'xxxxx'
+    bad = bytes([0x03]) + len(content).to_bytes(8, 'little') + content
+    path = tmp_path / 'bad.mcap'
+    path.write_bytes(head + bad + b'\x00' * 64)
+    scan = scan_mcap(path)
+    assert scan.schemas == {}
+    assert scan.end == len(head)  # the readable part ends before the bad record

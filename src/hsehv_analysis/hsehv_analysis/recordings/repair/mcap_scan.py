@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import BinaryIO, TypeVar
 
 from mcap.data_stream import ReadDataStream, RecordBuilder
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Header, McapRecord, Message, Schema
+from mcap.records import Channel, Chunk, Header, McapRecord, Schema
 from mcap.stream_reader import get_chunk_data_stream
 
 from hsehv_analysis.recordings.repair.storage import MAGIC, RepairError
@@ -34,12 +34,20 @@ PARSE_ERRORS = (ValueError, struct.error, UnicodeDecodeError, McapError)
 _R = TypeVar('_R', bound=McapRecord)
 
 
-def read_record(kind: type[_R], content: bytes, *, length: int | None = None) -> _R:
-    """The record of type ``kind`` whose content (the bytes after opcode and length) is ``content``."""
-    stream = ReadDataStream(BytesIO(content))
-    if kind is Message:
-        return Message.read(stream, len(content) if length is None else length)  # type: ignore[return-value]
-    return kind.read(stream)  # type: ignore[attr-defined]
+class _StrictStream(ReadDataStream):
+    """A record's content that refuses to be read past its end (the mcap package returns what is left)."""
+
+    def read(self, length: int) -> bytes:
+        data = super().read(length)
+        if len(data) != length:
+            raise EndOfFile
+        return data
+
+
+def read_record(kind: type[_R], content: bytes) -> _R:
+    """The record of type ``kind`` whose content (the bytes after opcode and length) is ``content``;
+    a field that runs past the content raises :class:`mcap.exceptions.EndOfFile`."""
+    return kind.read(_StrictStream(BytesIO(content)))  # type: ignore[attr-defined]
 
 
 def record_bytes(*records: McapRecord) -> bytes:
