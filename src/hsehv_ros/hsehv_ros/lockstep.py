@@ -108,5 +108,5 @@ class DirectSubscription:
         """End a :meth:`wait` of another thread now."""
         try:
             self._wake.trigger()
-        except Exception:  # noqa: BLE001, S110 - the context is already shut down: nothing to wake
+        except Exception:  # the context is already shut down: nothing to wake
             pass

@@ -129,7 +129,7 @@ def analyse_bag(request: BagRequest) -> BagReply:
         if len(topics) > 1:
             text += f' on {", ".join(topics)}'
         return BagReply(True, text, runs)
-    except Exception as err:  # noqa: BLE001 - the reply must always come
+    except Exception as err:  # the reply must always come
         return BagReply(False, safe_message(err))
 
 
@@ -229,8 +229,8 @@ class BagWorker:
         if isinstance(body, BagReply):
             return body
         try:
-            reply = pickle.loads(body)  # noqa: S301 - our own child's output
-        except Exception as err:  # noqa: BLE001 - a truncated reply: the child died writing it
+            reply = pickle.loads(body)  # our own child's output
+        except Exception as err:  # a truncated reply: the child died writing it
             self.kill()
             self.start()
             return BagReply(False, f'bag analysis reply unreadable ({type(err).__name__})')
@@ -313,7 +313,7 @@ def serve() -> None:
         raw = stdin.read(_HEADER.unpack(head)[0])
         stdout.write(_ACK)
         stdout.flush()
-        request = pickle.loads(raw)  # noqa: S301 - from our own parent
+        request = pickle.loads(raw)  # from our own parent
         data = pickle.dumps(analyse_bag(request))
         stdout.write(_HEADER.pack(len(data)) + data)
         stdout.flush()
@@ -322,6 +322,6 @@ def serve() -> None:
 if __name__ == '__main__':
     # run the copy imported under its own name, so that the reply pickles as
     # hsehv_analysis.recordings.bagjob.BagReply
-    from hsehv_analysis.recordings.bagjob import serve as _serve  # noqa: PLW0406
+    from hsehv_analysis.recordings.bagjob import serve as _serve
 
     _serve()

@@ -8,7 +8,7 @@ Sound: ``std_msgs/msg/Float64`` in dB(A), held from one message to the next.
 (:mod:`hsehv_analysis.recordings.cdr`) with the message definitions the bag carries
 (:func:`hsehv_analysis.recordings.typestore.bag_typestore`). A bag left by a crash (no metadata.yaml, an MCAP
 without footer, an sqlite3 write-ahead log beside the database) is read up to its last complete
-message through :class:`hsehv_analysis.repair.CrashedBag`, with a warning that names the repair
+message through :class:`hsehv_analysis.recordings.repair.CrashedBag`, with a warning that names the repair
 command. A message that cannot be decoded is counted and skipped. A rosbag2 MCAP or sqlite3 bag is
 read in bulk (:func:`hsehv_analysis.recordings.bulkread.bulk_blocks`: the same messages in the same order, in
 the same batches, thousands at a time); any other message by message.
@@ -16,10 +16,10 @@ the same batches, thousands at a time); any other message by message.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -34,23 +34,11 @@ from hsehv_analysis.iso.kinematics import StreamClock
 from hsehv_analysis.recordings.bulkread import Batch, Batches, bulk_blocks
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
+from hsehv_analysis.recordings.repair import CrashedBag, RepairError, needs_recovery, storage_file
 from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
-from hsehv_analysis.repair import CrashedBag, RepairError, needs_recovery, storage_file
 
 ROS1_MAGIC = b'#ROSBAG V2.0\n'
 FloatArray = npt.NDArray[np.float64]
-
-
-class MessageReader(Protocol):
-    """What BagSource needs of a bag reader (rosbags' rosbag1 and rosbag2 readers, CrashedBag)."""
-
-    connections: Sequence[Connection]
-
-    def messages(self, connections: Sequence[Connection] = ...) -> Iterator[tuple[Connection, int, bytes]]:
-        """(connection, log time [ns], raw data) of the messages on ``connections``."""
-
-    def close(self) -> None:
-        """Release the bag."""
 
 
 def is_ros1_bag(path: Path) -> bool:
@@ -116,7 +104,7 @@ def open_bag(path: Path) -> OpenBag:
         raise
     except RecordingError:
         raise
-    except Exception as err:  # noqa: BLE001 - rosbags raises many kinds on corrupt input
+    except Exception as err:  # rosbags raises many kinds on corrupt input
         msg = f'{path}: not a readable bag ({type(err).__name__}: {_first_line(err)})'
         raise RecordingError(msg) from None
     return OpenBag(reader, 'cdr', bag_typestore(reader.connections), warnings)
@@ -227,11 +215,11 @@ class BagSource:
                     else:
                         try:
                             level = float(deserialize(raw, FLOAT64).data)
-                        except Exception:  # noqa: BLE001
+                        except Exception:
                             self.malformed += 1
             except (RecordingError, GeneratorExit):
                 raise
-            except Exception as err:  # noqa: BLE001 - truncated or corrupt storage
+            except Exception as err:  # truncated or corrupt storage
                 msg = f'{self.path}: bag is corrupt or truncated ({type(err).__name__}: {_first_line(err)})'
                 raise RecordingError(msg) from None
             last = bulk.last() if blocks is not None else None
@@ -344,18 +332,4 @@ class BagSource:
         return out
 
 
-def acceleration_topics(path: Path | str) -> list[tuple[str, str, int]]:
-    """(topic, type, message count) of every acceleration topic in the bag at ``path``."""
-    bag = open_bag(Path(path))
-    try:
-        found: dict[str, tuple[str, int]] = {}
-        for c in bag.reader.connections:
-            if c.msgtype in ACCEL_TYPES:
-                _, n = found.get(c.topic, (c.msgtype, 0))
-                found[c.topic] = (c.msgtype, n + c.msgcount)
-        return [(t, typ, n) for t, (typ, n) in sorted(found.items())]
-    finally:
-        bag.reader.close()
-
-
-__all__ = ['BagSource', 'OpenBag', 'acceleration_topics', 'is_ros1_bag', 'open_bag']
+__all__ = ['BagSource', 'OpenBag', 'is_ros1_bag', 'open_bag']

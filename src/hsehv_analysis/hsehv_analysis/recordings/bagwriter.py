@@ -33,6 +33,7 @@ from rosbags.typesys.store import Typestore
 from hsehv_analysis.errors import RecordingError, UnsupportedFormatError
 from hsehv_analysis.recordings.cdr import layout
 from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.repair import RESERVE_NAME, RepairError, repair, repair_hint
 from hsehv_analysis.recordings.typestore import (
     CARSTATE,
     FLOAT64,
@@ -41,7 +42,6 @@ from hsehv_analysis.recordings.typestore import (
     make_message,
     typestore,
 )
-from hsehv_analysis.repair import RESERVE_NAME, RepairError, repair, repair_hint
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 """Storage names accepted by the writers."""
@@ -129,7 +129,7 @@ class BagWriter:
         self._writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
         try:
             self._writer.open()
-        except Exception as err:  # noqa: BLE001 - mkdir or file creation refused after the checks
+        except Exception as err:  # mkdir or file creation refused after the checks
             msg = f'cannot create {self.path}: {getattr(err, "strerror", None) or err}'
             raise OutputPathError(msg) from None
         self._reserve = self.path / RESERVE_NAME

@@ -102,7 +102,7 @@ class _Sound:
                 try:
                     vals[i] = float(self.store.deserialize_cdr(raw, FLOAT64).data)
                     good[i] = True
-                except Exception:  # noqa: BLE001 - counted as malformed, the level is kept
+                except Exception:  # counted as malformed, the level is kept
                     bad.append(int(before[i]))
             last = np.maximum.accumulate(np.where(good, np.arange(starts.size), -1))
             held = last[acc]
@@ -346,7 +346,7 @@ def _no_message_between(buf: npt.NDArray[np.uint8], lo: int, hi: int) -> bool:
 
 def _walk(data: bytes) -> tuple[IntArray, IntArray, IntArray, IntArray]:
     """Every message record of a chunk, walked record by record as rosbags' msgsrc walks it."""
-    from io import BytesIO  # noqa: PLC0415
+    from io import BytesIO
 
     subio = BytesIO(data)
     at, cids, logs, lens = [], [], [], []

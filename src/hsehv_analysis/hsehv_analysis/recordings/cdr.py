@@ -208,7 +208,7 @@ def decode_at(
             raw = buf[starts[i] : starts[i] + sizes[i]].tobytes()
             try:
                 ns, x, y, z = extract(msgtype, deserialize(raw, msgtype))
-            except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
+            except Exception:  # any decoding failure is a malformed message
                 bad[i] = True
                 continue
             out_t[i] = ns
@@ -314,7 +314,7 @@ def _find_carstate_layout(n: int, frame_len: int, store: Typestore) -> CarStateL
         if extra:
             active = dataclasses.replace(msg, active=True, force=np.zeros(4 * n), force_missing=0)
             active_size = len(bytes(store.serialize_cdr(active, CARSTATE)))
-    except Exception:  # noqa: BLE001 - a CarState of other fields: no fixed layout
+    except Exception:  # a CarState of other fields: no fixed layout
         return None
     patterns = {
         'sec': struct.pack('<i', 0x5A5A5A51),
@@ -482,7 +482,7 @@ def decode_carstate_blocks(raws: Sequence[bytes], *, store: Typestore | None = N
             trip_samples[i] = int(msg.trip_samples)
             first[i] = int(msg.first_sequence)
             ys[i], zs[i] = yv, zv
-        except Exception:  # noqa: BLE001 - any decoding failure is a malformed message
+        except Exception:  # any decoding failure is a malformed message
             bad[i] = True
     keep = ~bad
     return CarStateBatch(
@@ -526,7 +526,7 @@ def decode_carstate(
             if y.size != z.size:
                 raise ValueError('array lengths differ')
             dts[i], ys[i], zs[i] = float(msg.dt), y, z
-        except Exception:  # noqa: BLE001 - malformed message
+        except Exception:  # malformed message
             bad[i] = True
     stamps, rows = [], []
     for i in np.flatnonzero(~bad):

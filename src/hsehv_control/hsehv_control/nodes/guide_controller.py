@@ -187,7 +187,7 @@ class GuideControllerNode(Node):
                     self.sensors.wait(WAIT)
                     continue
                 self._answer(msg)
-        except Exception as exc:  # noqa: BLE001 - a take after the context went down at the stop
+        except Exception as exc:  # a take after the context went down at the stop
             if not self.stopping:
                 print(
                     f'{NAME}: lockstep loop stopped: {type(exc).__name__}: {exc}', file=sys.stderr, flush=True
@@ -246,7 +246,7 @@ class GuideControllerNode(Node):
                         gap=msg.gap,
                     )
                 )
-            except Exception as exc:  # noqa: BLE001 - one bad sample must not end the loop
+            except Exception as exc:  # one bad sample must not end the loop
                 self.stats['failed'] += 1
                 force = self.nan
                 self.get_logger().warning(
