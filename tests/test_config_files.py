@@ -58,7 +58,7 @@ ANALYSER_TO_SEGMENTER = {
 
 def test_analyser_yaml_detects_runs_as_the_file_analysis():
     """One rule for live and file analysis (issue 16 item 7: still_time was 0.25 s, still_s 1.0 s)."""
-    from hsehv_analysis.iso.kinematics import SegmenterOptions
+    from hsehv_analysis.iso.runs import SegmenterOptions
 
     p = _params('hsehv_analysis', 'analyser.yaml', 'analyser')
     library = SegmenterOptions()

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
-from hsehv_analysis.iso.kinematics import SegmenterOptions
+from hsehv_analysis.iso.runs import SegmenterOptions
 from hsehv_analysis.recordings.bagwriter import AccelBagWriter, write_bag
 from hsehv_analysis.recordings.recording import Recording
 from hsehv_analysis.recordings.synthetic import trip

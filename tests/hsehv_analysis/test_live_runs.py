@@ -110,7 +110,7 @@ def node_defaults() -> AnalysisOptions:
     """The analyser node's run detection as config/analyser.yaml sets it (the node's mapping)."""
     import yaml
 
-    from hsehv_analysis.iso.kinematics import SegmenterOptions
+    from hsehv_analysis.iso.runs import SegmenterOptions
 
     path = Path(__file__).resolve().parents[2] / 'src' / 'hsehv_analysis' / 'config' / 'analyser.yaml'
     p = yaml.safe_load(path.read_text())['analyser']['ros__parameters']

@@ -21,8 +21,9 @@ from hsehv_analysis.iso.analysis import (
     count_losses,
     iter_runs,
 )
-from hsehv_analysis.iso.kinematics import RunSegmenter, SegmenterOptions, StreamClock
+from hsehv_analysis.iso.clock import StreamClock
 from hsehv_analysis.iso.livestream import LiveAnalysis, decode_carstate_blocks
+from hsehv_analysis.iso.runs import RunSegmenter, SegmenterOptions
 from hsehv_analysis.recordings.csvfile import read_csv
 from hsehv_analysis.recordings.recording import Recording
 from hsehv_analysis.recordings.synthetic import trip

@@ -17,16 +17,11 @@ from hsehv_analysis.iso.boundaries import (
     boundary_sensitivity,
     place_boundaries,
 )
-from hsehv_analysis.iso.kinematics import (
-    RunSegmenter,
-    Segment,
-    SegmenterOptions,
-    StreamClock,
-    distance,
-    velocity,
-)
+from hsehv_analysis.iso.clock import StreamClock
+from hsehv_analysis.iso.kinematics import distance, velocity
 from hsehv_analysis.iso.limits import Verdict, evaluate, get_preset
 from hsehv_analysis.iso.motion import MotionMetrics, lsq_slope, motion_metrics
+from hsehv_analysis.iso.runs import RunSegmenter, Segment, SegmenterOptions
 from hsehv_analysis.iso.sound import SoundLevels, sound_levels
 from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
 from hsehv_analysis.iso.weighting import (
@@ -507,7 +502,7 @@ def iter_runs(
 ) -> Iterator[RunResult]:
     """Analyse a stream of recording chunks run by run (memory: the current run).
 
-    The samples go through a :class:`~hsehv_analysis.iso.kinematics.StreamClock` first, as in the live
+    The samples go through a :class:`~hsehv_analysis.iso.clock.StreamClock` first, as in the live
     analyser: a stamp far from the recording's clock (a corrupt time value) is dropped instead of
     cutting the ride in two, a stamp going back is dropped, a real time jump is taken.
 

@@ -30,7 +30,7 @@ import numpy.typing as npt
 from scipy.ndimage import uniform_filter1d
 
 from hsehv_analysis.errors import ConfigError, RecordingError
-from hsehv_analysis.iso.kinematics import Segment
+from hsehv_analysis.iso.runs import Segment
 from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
 from hsehv_analysis.recordings.recording import Recording
 

@@ -3,9 +3,9 @@
 :class:`LiveAnalysis` takes batches of serialised messages as a raw subscription delivers them
 (``sensor_msgs/msg/Imu``, ``geometry_msgs/msg/AccelStamped`` or ``hsehv_msgs/msg/CarState``
 blocks), decodes them with numpy at fixed CDR offsets (rosbags only for odd layouts), keeps them
-on one clock (:class:`~hsehv_analysis.iso.kinematics.StreamClock`: duplicates, stamps going back and
+on one clock (:class:`~hsehv_analysis.iso.clock.StreamClock`: duplicates, stamps going back and
 stamps far from the stream's clock are dropped and counted), detects runs with the same
-:class:`~hsehv_analysis.iso.kinematics.RunSegmenter` as the file analysis and analyses each with
+:class:`~hsehv_analysis.iso.runs.RunSegmenter` as the file analysis and analyses each with
 :func:`~hsehv_analysis.iso.analysis.analyse_segment`. Every result carries its loss accounting: the
 samples its stamps call for, the samples missing and the samples dropped while it was received.
 
@@ -27,7 +27,8 @@ import numpy.typing as npt
 
 from hsehv_analysis.errors import AnalysisError, ConfigError
 from hsehv_analysis.iso.analysis import MAX_MISSING_FRACTION, AnalysisOptions, RunResult, analyse_segment
-from hsehv_analysis.iso.kinematics import RunSegmenter, Segment, StreamClock
+from hsehv_analysis.iso.clock import StreamClock
+from hsehv_analysis.iso.runs import RunSegmenter, Segment
 from hsehv_analysis.iso.vibration import peak_to_peak
 from hsehv_analysis.iso.weighting import Biquads
 from hsehv_analysis.recordings.cdr import decode_batch

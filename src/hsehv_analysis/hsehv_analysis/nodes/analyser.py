@@ -359,9 +359,9 @@ class Analyser(Node):
         from hsehv_analysis.errors import AnalysisError
         from hsehv_analysis.iso.analysis import AnalysisOptions
         from hsehv_analysis.iso.boundaries import BoundaryOptions
-        from hsehv_analysis.iso.kinematics import SegmenterOptions
         from hsehv_analysis.iso.limits import get_preset
         from hsehv_analysis.iso.livestream import LiveAnalysis
+        from hsehv_analysis.iso.runs import SegmenterOptions
         from hsehv_analysis.recordings.recording import parse_axes
 
         self.params = p = Parameters(

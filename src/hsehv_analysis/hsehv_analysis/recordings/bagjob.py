@@ -25,7 +25,7 @@ from pathlib import Path
 from hsehv_analysis.errors import AnalysisError
 from hsehv_analysis.iso.analysis import AnalysisOptions, RunResult
 from hsehv_analysis.iso.boundaries import BoundaryOptions
-from hsehv_analysis.iso.kinematics import SegmenterOptions
+from hsehv_analysis.iso.runs import SegmenterOptions
 from hsehv_analysis.recordings.files import FileOptions, analyse_path
 from hsehv_analysis.recordings.sources import SourceOptions
 from hsehv_core.text import one_line

@@ -27,7 +27,7 @@ from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from hsehv_analysis.errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
-from hsehv_analysis.iso.kinematics import StreamClock
+from hsehv_analysis.iso.clock import StreamClock
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
 from hsehv_analysis.recordings.typestore import ACCEL_TYPES, CARSTATE, FLOAT64, bag_typestore
