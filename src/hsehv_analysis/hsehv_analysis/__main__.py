@@ -12,12 +12,8 @@ import math
 import sys
 from typing import Any
 
-from hsehv_analysis.diagnosis.diagnose import (
-    add_diagnosis_arguments,
-    diagnose_file,
-    diagnosis_options,
-    finish_diagnosis,
-)
+from hsehv_analysis.diagnosis.files import diagnose_file, finish_diagnosis
+from hsehv_analysis.diagnosis.options import add_diagnosis_arguments, diagnosis_options
 from hsehv_analysis.errors import AnalysisError, ConfigError, describe
 from hsehv_analysis.iso.analysis import AnalysisOptions
 from hsehv_analysis.iso.boundaries import MODES, BoundaryOptions

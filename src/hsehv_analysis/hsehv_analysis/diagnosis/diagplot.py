@@ -7,7 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hsehv_analysis.diagnosis.diagnose import AXES, LiftDiagnostics, RunDiagnostics
+from hsehv_analysis.diagnosis.lift import LiftDiagnostics
+from hsehv_analysis.diagnosis.options import AXES
+from hsehv_analysis.diagnosis.run import RunDiagnostics
 from hsehv_core.units import MG
 
 AXIS_LABEL = {'x': 'X (front-back)', 'y': 'Y (side-side)', 'z': 'Z (vertical)'}
