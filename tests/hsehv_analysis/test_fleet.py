@@ -286,7 +286,8 @@ def test_journal_of_a_crashed_run_is_used(fleet_dir, tmp_path):
     for key in ('evimp_up', 'sqlite'):
         file_rows = [r for r in rows if r['file'] == str(p[key])]
         lines.append(json.dumps({'file': str(p[key]),
-                                 'rows': [{k: fleet._jsonable(v) for k, v in r.items()} for r in file_rows]}))
+                                 'rows': [{k: fleet.table._jsonable(v) for k, v in r.items()}
+                                          for r in file_rows]}))
     cut = json.dumps({'file': str(p['csv']), 'rows': []})[:20]
     (tmp_path / 't.parquet.journal.jsonl').write_text('\n'.join(lines) + '\n' + cut)
     plan = plan_fleet([root], table)
@@ -527,12 +528,12 @@ def test_stream_without_run_is_a_row_of_its_own(fleet_dir, monkeypatch):
         StreamResult('/car/imu', 'car', 'sensor_msgs/msg/Imu', real.runs),
         StreamResult('/floor/imu', 'floor', 'sensor_msgs/msg/Imu', [], error='no run found (...)'),
     ])
-    monkeypatch.setattr(fleet, 'analyse_one', lambda path, options: fake)
+    monkeypatch.setattr(fleet.task, 'analyse_one', lambda path, options: fake)
     res = analyse_file(str(p['evimp_up']))
     assert [r['status'] for r in res['rows']] == ['ok', 'no_run']
     assert res['rows'][1]['topic'] == '/floor/imu' and res['rows'][1]['error'].startswith('no run found')
     entry = next(e for e in find_recordings([p['evimp_up']]))
-    rows = fleet._file_rows(entry, res, 1)
+    rows = fleet.journal._file_rows(entry, res, 1)
     assert [r['status'] for r in rows] == ['ok', 'no_run'] and all(r['file'] == entry.path for r in rows)
 
 
@@ -582,5 +583,5 @@ def test_diagnose_with_the_real_module(fleet_dir, tmp_path):
     run = fleet.analyse_one(str(p['evimp_up']), opts).runs[0]
     ref = diagnose.run_diagnostics_to_dict(diagnose.diagnose_run(run))
     got = json.loads(next(r for r in rows if r['file'] == str(p['evimp_up']))['diagnostics'])
-    assert got == json.loads(json.dumps(ref, default=fleet._json_default))
+    assert got == json.loads(json.dumps(ref, default=fleet.task._json_default))
     assert got['spectrum'] and 'modes' in got
