@@ -25,12 +25,24 @@ import numpy as np
 import numpy.typing as npt
 
 from hsehv_analysis.errors import ConfigError, RecordingError
+from hsehv_analysis.recordings import phone
+from hsehv_analysis.recordings.detect import detect
+from hsehv_analysis.recordings.options import TIME_UNITS
 from hsehv_analysis.recordings.recording import Recording
-from hsehv_analysis.recordings.textio import CHUNK_ROWS, Table, column_detail, column_name, iter_rows, sniff
+from hsehv_analysis.recordings.textio import (
+    CHUNK_ROWS,
+    Table,
+    _split,
+    column_detail,
+    column_name,
+    head_lines,
+    iter_rows,
+    sniff,
+)
 from hsehv_core.units import MG
 
 if TYPE_CHECKING:
-    from hsehv_analysis.recordings.sources import SourceOptions
+    from hsehv_analysis.recordings.options import SourceOptions
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -136,12 +148,15 @@ def _apply_columns(lay: CsvLayout, spec: str, accel_scale: float | None) -> None
     lay.clock_time = False
 
 
-def csv_layout(path: Path, fmt: str = 'csv', options: SourceOptions | None = None) -> CsvLayout:
-    """Sniff a CSV file and decide which columns to read (options: --columns and units)."""
-    from hsehv_analysis.recordings.phone import FORMATS, layout  # noqa: PLC0415
-    from hsehv_analysis.recordings.sources import TIME_UNITS  # noqa: PLC0415
+def csv_layout(
+    path: Path, fmt: str = 'csv', options: SourceOptions | None = None, *, table: Table | None = None
+) -> CsvLayout:
+    """Decide which columns of a CSV file to read (options: --columns and units).
 
-    table = sniff(path)
+    ``table``: the file's head as format detection sniffed it; None: sniffed here.
+    """
+    if table is None:
+        table = sniff(path)
     lay = CsvLayout(table, format=fmt)
     for line in table.comments:
         m = re.match(r'\s*(?:sample_rate|sample rate|rate)\s*[:=]\s*(\S+)', line, re.IGNORECASE)
@@ -150,8 +165,8 @@ def csv_layout(path: Path, fmt: str = 'csv', options: SourceOptions | None = Non
     accel_scale = None
     if options is not None and options.accel_unit is not None:
         accel_scale = {'m/s2': 1.0, 'g': 1000.0 * MG, 'mg': MG}[options.accel_unit]
-    if fmt in FORMATS:
-        ph = layout(table, fmt)
+    if fmt in phone.FORMATS:
+        ph = phone.layout(table, fmt)
         lay.time, lay.time_scale, lay.clock_time = ph.time, ph.time_scale, ph.clock_time
         lay.axes, lay.fill, lay.gravity_included = dict(ph.axes), ph.fill, ph.gravity_included
         lay.notes = list(ph.notes)
@@ -203,8 +218,6 @@ def _time_unit(name: str) -> float | None:
 
 
 def _looks_like_clock(table: Table, col: int) -> bool:
-    from hsehv_analysis.recordings.textio import _split, head_lines  # noqa: PLC0415
-
     for line in head_lines(table.path, table.data_line + 3)[table.data_line - 1 :]:
         if line.strip() and not line.lstrip().startswith('#'):
             fields = _split(line, table.delimiter)
@@ -383,10 +396,9 @@ def _orientation(cols: dict[str, FloatArray], t: FloatArray) -> list[str]:
 
 def read_csv(path: Path | str, options: SourceOptions | None = None) -> Recording:
     """Read a whole CSV recording into one recording."""
-    from hsehv_analysis.recordings.sources import detect_format  # noqa: PLC0415
-
     path = Path(path)
-    lay = csv_layout(path, detect_format(path), options)
+    found = detect(path)
+    lay = csv_layout(path, found.format, options, table=found.table)
     parts = list(iter_csv(path, lay))
     cat = [np.concatenate([getattr(p, k) for p in parts]) for k in ('times', 'x', 'y', 'z')]
     sound = np.concatenate([p.sound for p in parts]) if parts[0].sound is not None else None

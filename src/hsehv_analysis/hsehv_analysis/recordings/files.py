@@ -31,6 +31,7 @@ import numpy as np
 from hsehv_analysis.errors import AnalysisError, ConfigError, NoRunError, RecordingError
 from hsehv_analysis.iso.analysis import AnalysisOptions, RunResult, analyse_segment, iter_runs
 from hsehv_analysis.iso.boundaries import manual_segment
+from hsehv_analysis.iso.report import check_output_dir, plot_run, run_to_dict
 from hsehv_analysis.recordings.recording import Recording
 from hsehv_analysis.recordings.sources import SourceOptions, Stream, open_streams
 
@@ -59,8 +60,6 @@ class FileOptions:
             msg = f'--end ({self.end} s) must be after --start ({self.start} s)'
             raise ConfigError(msg)
         if self.plot_dir is not None:
-            from hsehv_analysis.iso.report import check_output_dir  # noqa: PLC0415
-
             check_output_dir(self.plot_dir)
 
 
@@ -92,8 +91,6 @@ class FileResult:
 
     def to_dict(self) -> dict[str, Any]:
         """Return a JSON-ready dict (runs as in hsehv_analysis.iso.report.run_to_dict)."""
-        from hsehv_analysis.iso.report import run_to_dict  # noqa: PLC0415
-
         return {
             'source': self.source,
             'format': self.format,
@@ -169,8 +166,6 @@ def _analyse_stream(stream: Stream, options: FileOptions, stem: str, plots: list
         r.topic = stream.topic
         r.frame = stream.frame
         if options.plot_dir is not None:
-            from hsehv_analysis.iso.report import plot_run  # noqa: PLC0415
-
             plots.extend(plot_run(r, options.plot_dir, stem=stem))
             if not options.analysis.keep_traces:
                 r.traces = None
