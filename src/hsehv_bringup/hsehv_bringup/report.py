@@ -7,6 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
+from hsehv_analysis.iso.report import plot_run
+from hsehv_analysis.recordings.bagreader import BagSource
 from hsehv_core.jsonable import jsonable
 from hsehv_core.schema import RIDE_QUALITY, tagged
 from hsehv_sim import paper
@@ -85,10 +88,6 @@ def _plots(out: Path, before: dict, after: dict, opt) -> list[Path]:
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-
-    from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
-    from hsehv_analysis.iso.report import plot_run
-    from hsehv_analysis.recordings.bagreader import BagSource
 
     figs = out / 'figures'
     figs.mkdir(parents=True, exist_ok=True)

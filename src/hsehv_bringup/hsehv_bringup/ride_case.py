@@ -24,8 +24,20 @@ from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run
+from hsehv_analysis.diagnosis.diagplot import plot_lift
+from hsehv_analysis.diagnosis.modal import ModalOptions
+from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
+from hsehv_analysis.recordings.bagreader import BagSource
 from hsehv_analysis.recordings.simride import write_ride
 from hsehv_core.units import MG
+from hsehv_sim.car import CarParameters
+from hsehv_sim.motion import JerkLimitedTrip
+from hsehv_sim.rail import GuideRailProfile
+from hsehv_sim.ride import join_rides, simulate_ride
+
+from .report import readable_axes
+from .settings import StudyError, search_fields
 
 
 def _say(msg: str) -> None:
@@ -33,8 +45,6 @@ def _say(msg: str) -> None:
 
 
 def _rail(cfg: dict):
-    from hsehv_sim.rail import GuideRailProfile
-
     return GuideRailProfile(
         roughness_scale=float(cfg['roughness_scale']),
         joint_rms=float(cfg['joint_rms']),
@@ -48,9 +58,6 @@ def _rail(cfg: dict):
 
 def _ride(car, rail, cfg: dict, seed: int):
     """An up run and a down run over the whole travel, recorded in one go."""
-    from hsehv_sim.motion import JerkLimitedTrip
-    from hsehv_sim.ride import join_rides, simulate_ride
-
     travel, l2 = float(cfg['travel']), car.l2
     kw = {
         'travel': travel,
@@ -76,11 +83,6 @@ def _ride(car, rail, cfg: dict, seed: int):
 
 def _diagnose(bag: Path, car, cfg: dict):
     """Diagnosis of every run of the bag and across them (joints by height)."""
-    from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run
-    from hsehv_analysis.diagnosis.modal import ModalOptions
-    from hsehv_analysis.iso.analysis import AnalysisOptions, iter_runs
-    from hsehv_analysis.recordings.bagreader import BagSource
-
     modal = ModalOptions() if cfg.get('diagnose_modes', True) else ModalOptions(min_duration_s=1.0e6)
     opts = DiagnosisOptions(shoes=(car.l1, car.l2), modal=modal)
     src = BagSource(bag, topic='/car/imu')
@@ -90,8 +92,6 @@ def _diagnose(bag: Path, car, cfg: dict):
 
 def _analyse(client, bag: Path):
     from hsehv_msgs.srv import AnalyseBag
-
-    from .study import StudyError
 
     res = client.call(
         client.analyse_bag,
@@ -114,10 +114,6 @@ def _write_bag(ride, bag: Path) -> Path:
 def run(client, out: Path, settings: dict) -> dict:
     """The whole ride case on a running graph (analyser and optimiser); returns its summary."""
     from hsehv_msgs.srv import Identify, Optimise
-
-    from hsehv_sim.car import CarParameters
-
-    from .study import StudyError, search_fields
 
     cfg = settings['ride']
     t0 = time.monotonic()
@@ -238,10 +234,6 @@ def _figures(
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-
-    from hsehv_analysis.diagnosis.diagplot import plot_lift
-
-    from .report import readable_axes
 
     figs = out / 'figures'
     figs.mkdir(parents=True, exist_ok=True)

@@ -22,34 +22,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from hsehv_sim.car import KLK2
+from hsehv_sim.motion import JerkLimitedTrip
 
+from . import ride_case
 from .graph import Graph, GraphError, config_file
 from .report import write_outputs
-
-SEARCH_FIELDS = ('population', 'generations', 'crossover', 'mutation', 'train_samples', 'test_samples',
-                 'algorithm', 'weight', 'seed')
-"""The study's optimise settings that every Optimise request and goal it sends carries."""
-
-
-def search_fields(settings: dict) -> dict:
-    """The SEARCH_FIELDS of the study's optimise settings, as keyword arguments of a request."""
-    return {name: settings['optimise'][name] for name in SEARCH_FIELDS}
-
-
-class StudyError(RuntimeError):
-    """A step of the study failed; the message says which and why."""
-
-
-def load_settings(path: Path | None) -> dict:
-    """Study settings: the installed config/study.yaml, or ``path``."""
-    path = path or config_file('hsehv_bringup', 'study.yaml')
-    try:
-        return yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise StudyError(f'cannot read study settings {path}: {exc}') from exc
+from .settings import StudyError, load_settings, search_fields
 
 
 class StudyClient:
@@ -143,8 +123,6 @@ class StudyClient:
 
 def trip_samples(trip: dict) -> int:
     """Samples of one trip as rail_profile publishes it (the same motion model, from the library)."""
-    from hsehv_sim.motion import JerkLimitedTrip
-
     motion = JerkLimitedTrip(
         travel=trip['travel'],
         speed=trip['speed'],
@@ -353,8 +331,6 @@ def study(out: Path, settings: dict) -> dict:
         sweep = [(load, evaluate(client, ch.k, ch.c, ch.shoe_distance, load)) for load in settings['loads']]
         summary = write_outputs(out, settings, designs, evals, before, after, opt, sweep)
         if settings.get('ride', {}).get('enabled', False):
-            from . import ride_case
-
             summary['ride'] = ride_case.run(client, out, settings)
             with open(out / 'report.md', 'a') as report:
                 report.write('\n' + ride_case.report_section(summary['ride']))
