@@ -24,6 +24,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from hsehv_opt.errors import CancelledError, InvalidInputError
 from hsehv_opt.indicators import nondominated
+from hsehv_opt.nsga2_arrays import ArrayNSGA2
 
 ALGORITHMS = ('nsga2', 'spea2', 'smsemoa', 'moead')
 #: "pymoo": pymoo's algorithm objects; "arrays": NSGA-II from pymoo's function-level operators on
@@ -223,8 +224,6 @@ def _unscale(problem: Problem, F: np.ndarray) -> np.ndarray:
 
 
 def _run_arrays(problem, settings, hypervolume, progress, cancel, record_every) -> MogaResult:
-    from hsehv_opt.nsga2_arrays import ArrayNSGA2
-
     t0 = time.perf_counter()
     algo = ArrayNSGA2(problem, pop_size=settings.population, crossover=settings.crossover,
                       mutation=settings.mutation, sbx_eta=settings.sbx_eta, pm_eta=settings.pm_eta,

@@ -11,6 +11,7 @@ import numpy as np
 from hsehv_opt.algorithms import GASettings, run_moga
 from hsehv_opt.indicators import generational_distance, hypervolume, spacing
 from hsehv_opt.problem import DesignProblem
+from hsehv_opt.workflow import search_problem
 
 
 @dataclass
@@ -36,8 +37,6 @@ def compare_algorithms(problem: DesignProblem, reference_front: np.ndarray,
 
     MOEA/D is run on a penalised, range-scaled copy of the problem (it accepts no constraints).
     """
-    from hsehv_opt.workflow import search_problem
-
     ref_hv = hypervolume(reference_front, reference_point)
     rows = []
     seeds = list(seeds)

@@ -16,6 +16,7 @@ from hsehv_opt.objectives import TrueModel
 from hsehv_opt.problem import DesignProblem
 from hsehv_opt.selection import select
 from hsehv_opt.space import check_designs
+from hsehv_opt.sweep import evaluate
 
 #: Grid of the true model's reference front (each point one simulator evaluation).
 TRUE_REFERENCE_GRID = (121, 31, 11)
@@ -54,8 +55,6 @@ class ClusterTrueModel(TrueModel):
         self.chunk = chunk
 
     def d1(self, x: np.ndarray, load: float | np.ndarray = 0.0) -> np.ndarray:
-        from hsehv_opt.sweep import evaluate
-
         x = check_designs(x)
         if np.any(x[:, 2] - self.space.fixed.l2 <= 0.0):
             raise InvalidInputError('every design needs L > l2 (l1 = L - l2 > 0)')

@@ -42,6 +42,7 @@ from hsehv_opt.objectives import (
     frequency_constraints,
     natural_frequencies,
 )
+from hsehv_opt.sampling import latin_hypercube
 from hsehv_opt.space import VARIABLES, DesignSpace
 
 #: Rows per Dask task at most (one call of the vectorised simulator).
@@ -106,8 +107,6 @@ def grid_designs(ranges: dict[str, tuple[float, float, int]]) -> np.ndarray:
 
 def lhs_designs(space: DesignSpace, n: int, seed: int) -> np.ndarray:
     """``n`` Latin hypercube designs in the space (the optimiser's seeded sampler)."""
-    from hsehv_opt.sampling import latin_hypercube
-
     _check_size(n)
     return latin_hypercube(space, n, seed)
 

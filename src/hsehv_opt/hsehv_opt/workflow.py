@@ -41,6 +41,7 @@ from hsehv_opt.selection import select
 from hsehv_opt.space import DesignSpace, to_paper_units
 from hsehv_opt.surrogate import RefineResult, Surrogate, refine_surrogate
 from hsehv_opt.verification import LoadCase, load_sweep, rows_as_dicts
+from hsehv_sim.motion import JerkLimitedTrip
 
 PHASES = ('sampling', 'fitting', 'searching', 'verifying', 'done', 'cancelled', 'failed')
 ProgressHook = Callable[[str, 'Progress | None'], None]
@@ -59,7 +60,6 @@ def samples_per_design(cfg: OptimiserConfig) -> int:
         return 0
     if cfg.objective == 'paper_pp':
         return int(round(sim.duration / sim.dt)) + 1
-    from hsehv_sim.motion import JerkLimitedTrip
 
     motion = JerkLimitedTrip(travel=sim.trip_travel, speed=cfg.speed)
     return int(round(motion.duration / sim.trip_dt)) + 1

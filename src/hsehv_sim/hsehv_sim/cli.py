@@ -14,7 +14,7 @@ from hsehv_core.paths import probe_write
 from hsehv_core.schema import SIM_EVALUATE, tagged
 
 from .car import KLK2, KLK2_RATED_SPEED, CarParameters
-from .errors import SimulatorError
+from .errors import InvalidParameterError, SimulatorError
 from .frequencies import frequency_report
 from .peaks import adjacent_peak_to_peak, max_min
 from .sine import sine_response
@@ -44,8 +44,6 @@ def available_memory() -> int:
 
 def check_size(duration: float, dt: float) -> int:
     """Return the number of samples of an evaluate run; raise SimulatorError if it cannot fit in memory."""
-    from .errors import InvalidParameterError
-
     if not (duration > 0 and dt > 0):
         raise InvalidParameterError(f'duration and dt must be > 0, got {duration!r}, {dt!r}')
     samples = duration / dt + 1
@@ -62,8 +60,6 @@ def check_size(duration: float, dt: float) -> int:
 
 def check_output_file(path: str) -> None:
     """Raise SimulatorError unless a file can be written at path (checked before any work)."""
-    from .errors import InvalidParameterError
-
     p = Path(path)
     if p.is_dir():
         raise InvalidParameterError(f'--output {p}: is a folder, not a file')

@@ -33,6 +33,7 @@ from hsehv_analysis.errors import ConfigError, RecordingError
 from hsehv_analysis.iso.runs import Segment
 from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
 from hsehv_analysis.recordings.recording import Recording
+from hsehv_core.units import MG
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -226,8 +227,6 @@ def boundary_sensitivity(
     of each statistic includes the reported value. A spread above 5 % of the reported value is
     warned about: the result then depends on where the constant-speed region is taken to begin or end.
     """
-    from hsehv_analysis import MG
-
     rules = [BoundaryOptions('velocity_plateau', fraction=f) for f in ADMISSIBLE_FRACTIONS]
     rules.append(BoundaryOptions('jerk'))
     names = [f'velocity_plateau {r.fraction:.2f}' if r.mode == 'velocity_plateau' else r.mode for r in rules]

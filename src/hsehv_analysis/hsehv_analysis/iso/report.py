@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from hsehv_analysis.errors import ConfigError
 from hsehv_analysis.iso.analysis import RunResult
 from hsehv_core.jsonable import jsonable
 from hsehv_core.paths import PathRefused, prepare_output_dir
@@ -176,8 +177,6 @@ def text_table(runs: list[RunResult]) -> str:
 
 def check_output_dir(directory: Path | str) -> Path:
     """Create directory if needed and check that files can be written into it; raise ConfigError if not."""
-    from hsehv_analysis.errors import ConfigError  # noqa: PLC0415
-
     try:
         return prepare_output_dir(directory, '--plot')
     except PathRefused as err:
