@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from hsehv_msgs.srv import AnalyseBag, Identify, Optimise
 
 from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run
 from hsehv_analysis.diagnosis.diagplot import plot_lift
@@ -91,8 +92,6 @@ def _diagnose(bag: Path, car, cfg: dict):
 
 
 def _analyse(client, bag: Path):
-    from hsehv_msgs.srv import AnalyseBag
-
     res = client.call(
         client.analyse_bag,
         AnalyseBag.Request(path=str(bag), topic='/car/imu'),
@@ -113,8 +112,6 @@ def _write_bag(ride, bag: Path) -> Path:
 
 def run(client, out: Path, settings: dict) -> dict:
     """The whole ride case on a running graph (analyser and optimiser); returns its summary."""
-    from hsehv_msgs.srv import Identify, Optimise
-
     cfg = settings['ride']
     t0 = time.monotonic()
     car0 = CarParameters(**{k: float(v) for k, v in cfg['car'].items()})

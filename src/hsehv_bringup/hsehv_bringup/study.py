@@ -22,7 +22,18 @@ import time
 from pathlib import Path
 
 import numpy as np
+import rclpy
+from hsehv_msgs.action import Optimise as OptimiseAction
+from hsehv_msgs.msg import CarState, OptimiseProgress, RideQuality
+from hsehv_msgs.srv import AnalyseBag, Evaluate, Identify, Optimise
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import UInt64
+from std_srvs.srv import Trigger
 
+from hsehv_ros.qos import STREAM_QOS
 from hsehv_sim.car import KLK2
 from hsehv_sim.motion import JerkLimitedTrip
 
@@ -36,16 +47,6 @@ class StudyClient:
     """The study's own rclpy node: service clients, parameter clients and listeners."""
 
     def __init__(self):
-        import rclpy
-        from hsehv_msgs.action import Optimise as OptimiseAction
-        from hsehv_msgs.msg import CarState, OptimiseProgress, RideQuality
-        from hsehv_msgs.srv import AnalyseBag, Evaluate, Identify, Optimise
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.action import ActionClient
-        from rclpy.executors import SingleThreadedExecutor
-        from std_msgs.msg import UInt64
-        from std_srvs.srv import Trigger
-
         rclpy.init()
         self.node = rclpy.create_node('hsehv_study')
         n = self.node
@@ -64,8 +65,6 @@ class StudyClient:
         n.create_subscription(RideQuality, '/ride_quality', self.ride_quality.append, 10)
         n.create_subscription(OptimiseProgress, '/optimiser/progress', self.progress.append, 100)
         n.create_subscription(UInt64, '/recorder/count', self._on_count, 10)
-        from hsehv_ros.qos import STREAM_QOS
-
         n.create_subscription(CarState, '/car/state', self.states.append, STREAM_QOS)
         self.types = {
             'Optimise': Optimise,
@@ -83,8 +82,6 @@ class StudyClient:
         self.recorded = int(msg.data)
 
     def close(self) -> None:
-        import rclpy
-
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown()
@@ -106,8 +103,6 @@ class StudyClient:
         return future.result()
 
     def set_parameters(self, client, values: dict[str, float], what: str) -> None:
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-
         params = [
             Parameter(
                 name=k, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(v))
@@ -175,7 +170,6 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
         f'the recorder to write {samples} Imu samples and {blocks} CarState blocks (has {client.recorded})',
     )
     graph.stop(rec)
-    from hsehv_msgs.srv import AnalyseBag
 
     res = client.call(
         client.analyse_bag, AnalyseBag.Request(path=str(bag), topic='/car/imu'), 120.0, 'analyse_bag'
@@ -204,8 +198,6 @@ OPTIMISE_TIMEOUT = 900.0
 def optimise(client: StudyClient, settings: dict):
     """Send the study's settings as a goal of ``/optimiser/optimise_action``, printing the feedback
     (about once a second and at every phase change); returns the result."""
-    from hsehv_msgs.action import Optimise as OptimiseAction
-
     goal = OptimiseAction.Goal(
         **search_fields(settings),
         objective=settings['optimise']['objective'],
@@ -245,8 +237,6 @@ def optimise(client: StudyClient, settings: dict):
 
 
 def evaluate(client: StudyClient, k: float, c: float, L: float, load: float = 0.0):
-    from hsehv_msgs.srv import Evaluate
-
     res = client.call(
         client.evaluate_srv, Evaluate.Request(k=k, c=c, shoe_distance=L, load=load), 60.0, 'evaluate'
     )
