@@ -22,50 +22,31 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
+import rclpy
+from hsehv_msgs.action import Optimise as OptimiseAction
+from hsehv_msgs.msg import CarState, OptimiseProgress, RideQuality
+from hsehv_msgs.srv import AnalyseBag, Evaluate, Identify, Optimise
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import UInt64
+from std_srvs.srv import Trigger
 
+from hsehv_ros.qos import STREAM_QOS
 from hsehv_sim.car import KLK2
+from hsehv_sim.motion import JerkLimitedTrip
 
+from . import ride_case
 from .graph import Graph, GraphError, config_file
 from .report import write_outputs
-
-SEARCH_FIELDS = ('population', 'generations', 'crossover', 'mutation', 'train_samples', 'test_samples',
-                 'algorithm', 'weight', 'seed')
-"""The study's optimise settings that every Optimise request and goal it sends carries."""
-
-
-def search_fields(settings: dict) -> dict:
-    """The SEARCH_FIELDS of the study's optimise settings, as keyword arguments of a request."""
-    return {name: settings['optimise'][name] for name in SEARCH_FIELDS}
-
-
-class StudyError(RuntimeError):
-    """A step of the study failed; the message says which and why."""
-
-
-def load_settings(path: Path | None) -> dict:
-    """Study settings: the installed config/study.yaml, or ``path``."""
-    path = path or config_file('hsehv_bringup', 'study.yaml')
-    try:
-        return yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise StudyError(f'cannot read study settings {path}: {exc}') from exc
+from .settings import StudyError, load_settings, search_fields
 
 
 class StudyClient:
     """The study's own rclpy node: service clients, parameter clients and listeners."""
 
     def __init__(self):
-        import rclpy
-        from hsehv_msgs.action import Optimise as OptimiseAction
-        from hsehv_msgs.msg import CarState, OptimiseProgress, RideQuality
-        from hsehv_msgs.srv import AnalyseBag, Evaluate, Identify, Optimise
-        from rcl_interfaces.srv import SetParameters
-        from rclpy.action import ActionClient
-        from rclpy.executors import SingleThreadedExecutor
-        from std_msgs.msg import UInt64
-        from std_srvs.srv import Trigger
-
         rclpy.init()
         self.node = rclpy.create_node('hsehv_study')
         n = self.node
@@ -84,8 +65,6 @@ class StudyClient:
         n.create_subscription(RideQuality, '/ride_quality', self.ride_quality.append, 10)
         n.create_subscription(OptimiseProgress, '/optimiser/progress', self.progress.append, 100)
         n.create_subscription(UInt64, '/recorder/count', self._on_count, 10)
-        from hsehv_ros.qos import STREAM_QOS
-
         n.create_subscription(CarState, '/car/state', self.states.append, STREAM_QOS)
         self.types = {
             'Optimise': Optimise,
@@ -103,8 +82,6 @@ class StudyClient:
         self.recorded = int(msg.data)
 
     def close(self) -> None:
-        import rclpy
-
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown()
@@ -126,8 +103,6 @@ class StudyClient:
         return future.result()
 
     def set_parameters(self, client, values: dict[str, float], what: str) -> None:
-        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-
         params = [
             Parameter(
                 name=k, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(v))
@@ -143,8 +118,6 @@ class StudyClient:
 
 def trip_samples(trip: dict) -> int:
     """Samples of one trip as rail_profile publishes it (the same motion model, from the library)."""
-    from hsehv_sim.motion import JerkLimitedTrip
-
     motion = JerkLimitedTrip(
         travel=trip['travel'],
         speed=trip['speed'],
@@ -197,7 +170,6 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
         f'the recorder to write {samples} Imu samples and {blocks} CarState blocks (has {client.recorded})',
     )
     graph.stop(rec)
-    from hsehv_msgs.srv import AnalyseBag
 
     res = client.call(
         client.analyse_bag, AnalyseBag.Request(path=str(bag), topic='/car/imu'), 120.0, 'analyse_bag'
@@ -226,8 +198,6 @@ OPTIMISE_TIMEOUT = 900.0
 def optimise(client: StudyClient, settings: dict):
     """Send the study's settings as a goal of ``/optimiser/optimise_action``, printing the feedback
     (about once a second and at every phase change); returns the result."""
-    from hsehv_msgs.action import Optimise as OptimiseAction
-
     goal = OptimiseAction.Goal(
         **search_fields(settings),
         objective=settings['optimise']['objective'],
@@ -267,8 +237,6 @@ def optimise(client: StudyClient, settings: dict):
 
 
 def evaluate(client: StudyClient, k: float, c: float, L: float, load: float = 0.0):
-    from hsehv_msgs.srv import Evaluate
-
     res = client.call(
         client.evaluate_srv, Evaluate.Request(k=k, c=c, shoe_distance=L, load=load), 60.0, 'evaluate'
     )
@@ -353,8 +321,6 @@ def study(out: Path, settings: dict) -> dict:
         sweep = [(load, evaluate(client, ch.k, ch.c, ch.shoe_distance, load)) for load in settings['loads']]
         summary = write_outputs(out, settings, designs, evals, before, after, opt, sweep)
         if settings.get('ride', {}).get('enabled', False):
-            from . import ride_case
-
             summary['ride'] = ride_case.run(client, out, settings)
             with open(out / 'report.md', 'a') as report:
                 report.write('\n' + ride_case.report_section(summary['ride']))
