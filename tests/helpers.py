@@ -17,7 +17,7 @@ PACKAGES_OF = {
     'hsehv_analysis': ('hsehv_core', 'hsehv_analysis'),
     'hsehv_sim': ('hsehv_core', 'hsehv_sim'),
     'hsehv_opt': ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'),
-    'hsehv_control': ('hsehv_core', 'hsehv_control', 'hsehv_sim', 'hsehv_analysis', 'hsehv_opt'),
+    'hsehv_control': ('hsehv_core', 'hsehv_control', 'hsehv_sim', 'hsehv_analysis'),
 }
 """The source packages a command's process sees: its own and what it depends on, nothing more (so a
 test also fails when a module imports a package it must not need)."""

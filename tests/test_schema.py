@@ -145,6 +145,33 @@ def test_optimiser_and_simulator_json() -> None:
     assert errors(broken)
 
 
+def test_control_evaluate_json() -> None:
+    doc = valid(
+        cli_json(
+            'hsehv_control', 'evaluate', '--speed', '5', '--travel', '20', '--controller', 'skyhook', '--json'
+        )
+    )
+    assert doc['schema'] == 'hsehv.control_evaluate/1' and doc['active']['a95_m_s2'] > 0
+    broken = dict(doc)
+    broken['a95'] = broken.pop('a95_reduction')
+    assert errors(broken)
+
+
+@pytest.mark.slow
+def test_control_tune_json() -> None:
+    doc = valid(
+        cli_json(
+            'hsehv_control', 'tune', '--controller', 'skyhook', '--speed', '5', '--travel', '20',
+            '--pop-size', '4', '--generations', '1', '--json',
+        )
+    )
+    assert doc['schema'] == 'hsehv.control_tune/1' and doc['front']
+    assert set(doc['front'][0]) == {'gain', 'a95_m_s2', 'peak_force_n'}
+    broken = dict(doc)
+    del broken['chosen']
+    assert errors(broken)
+
+
 @pytest.mark.slow
 def test_optimise_and_identify_json(tmp_path: Path) -> None:
     from hsehv_opt.samples import write_samples  # noqa: PLC0415

@@ -10,7 +10,6 @@
   <exec_depend>hsehv_core</exec_depend>
   <exec_depend>hsehv_sim</exec_depend>
   <exec_depend>hsehv_analysis</exec_depend>
-  <exec_depend>hsehv_opt</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-pymoo-pip</exec_depend>

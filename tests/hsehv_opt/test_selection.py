@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hsehv_opt.errors import InvalidInputError
-from hsehv_opt.selection import comprehensive_values, minmax_normalise, select
+from hsehv_opt.selection import comprehensive_values, minmax_normalise, select, validate_weight
 
 
 def test_eq35_36():
@@ -25,7 +25,9 @@ def test_constant_column_and_bad_weight():
     F = np.array([[0.1, -3.0], [0.2, -3.0]])
     np.testing.assert_allclose(minmax_normalise(F)[:, 1], 0.0)
     for w in (0.0, 1.0, -0.1, float('nan')):
-        with pytest.raises(InvalidInputError, match='lambda'):
+        with pytest.raises(ValueError, match='lambda'):
             select(F, w)
-    with pytest.raises(InvalidInputError):
+        with pytest.raises(InvalidInputError, match='lambda'):
+            validate_weight(w)
+    with pytest.raises(ValueError, match='empty front'):
         select(np.empty((0, 2)))

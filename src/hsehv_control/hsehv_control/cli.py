@@ -18,6 +18,7 @@ from pathlib import Path
 
 from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, key_value, non_negative, positive
 from hsehv_core.jsonable import jsonable
+from hsehv_core.schema import CONTROL_EVALUATE, tagged
 from hsehv_core.units import MG
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
 from hsehv_sim.car import KLK2, KLK2_RATED_SPEED, CarParameters
@@ -201,7 +202,7 @@ def _evaluate(args) -> int:
         write_trace(args.trace, ev.active_ride)
     out = evaluation_dict(ev, kw)
     if args.json:
-        print(json.dumps(jsonable(out), indent=2))
+        print(json.dumps(jsonable(tagged(CONTROL_EVALUATE, out)), indent=2))
         return 0
     pa, ac = ev.passive, ev.active
     print(f'{args.controller} on {kw["plant"].as_dict()} designed for {kw["car"].as_dict()}')

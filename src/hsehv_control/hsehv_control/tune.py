@@ -8,8 +8,8 @@ below 99 % of the force limit (a design that reaches the limit saturates), and a
 (a design the controller refuses, e.g. an unstable closed loop, gets G = 1 and the worst
 objectives). Variables are searched on a log10 scale (weights and gains span decades). The
 problem follows hsehv_opt's idiom (:class:`hsehv_opt.problem.DesignProblem`): one ``_evaluate``
-per population; the front is the feasible non-dominated set (hsehv_opt.indicators), the chosen
-design the min-max weighted choice of hsehv_opt.selection (lambda on the ride objective).
+per population; the front is the feasible non-dominated set, the chosen design the min-max
+weighted choice (both :mod:`hsehv_core.pareto`, lambda on the ride objective).
 """
 
 from __future__ import annotations
@@ -22,8 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from pymoo.core.problem import Problem
 
-from hsehv_opt.indicators import nondominated_2d
-from hsehv_opt.selection import select
+from hsehv_core.pareto import nondominated_2d, select
 
 from .errors import ControllerError
 from .evaluate import DEFAULT_SETTLE_S, evaluate, ride_figures
@@ -169,7 +168,7 @@ def tune_controller(
     """Tune ``controller`` on the ride ``ride`` (the keyword arguments of
     :func:`hsehv_control.evaluate.evaluate` but the controller's: car, plant, rail, speed, travel,
     force_limit, ...). ``variables``: option -> (low, high), default :data:`DEFAULT_VARIABLES`;
-    ``tune_shoes`` adds the shoes' k and c (car and plant alike). ``weight``: hsehv_opt.selection's
+    ``tune_shoes`` adds the shoes' k and c (car and plant alike). ``weight``: hsehv_core.pareto.select's
     lambda on the ride objective for the chosen design."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.optimize import minimize
@@ -285,6 +284,7 @@ def add_tune_parser(sub) -> None:
 def run_tune(args) -> int:
     """The ``tune`` subcommand."""
     from hsehv_core.jsonable import jsonable
+    from hsehv_core.schema import CONTROL_TUNE, tagged
     from hsehv_core.units import MG
 
     from .cli import ride_kwargs
@@ -303,7 +303,7 @@ def run_tune(args) -> int:
         seed=args.seed,
     )
     if args.json:
-        print(json.dumps(jsonable(res.as_dict()), indent=2))
+        print(json.dumps(jsonable(tagged(CONTROL_TUNE, res.as_dict())), indent=2))
         return 0
     print(
         f'{args.controller}: front of {len(res.F)} designs from {res.evaluations} rides '

@@ -26,6 +26,10 @@ RIDE_QUALITY = 'hsehv.ride_quality/1'
 """A ``hsehv_msgs/RideQuality`` message as JSON (the demo's ``ride_quality/*.json``)."""
 SIM_EVALUATE = 'hsehv.sim_evaluate/1'
 """``python -m hsehv_sim evaluate --json``."""
+CONTROL_EVALUATE = 'hsehv.control_evaluate/1'
+"""``python -m hsehv_control evaluate --json``: a ride passive and with a controller."""
+CONTROL_TUNE = 'hsehv.control_tune/1'
+"""``python -m hsehv_control tune --json``: the front of a controller's tuning."""
 
 
 def tagged(schema: str, doc: dict[str, Any]) -> dict[str, Any]:
@@ -35,6 +39,8 @@ def tagged(schema: str, doc: dict[str, Any]) -> dict[str, Any]:
 
 __all__ = [
     'COMPARE',
+    'CONTROL_EVALUATE',
+    'CONTROL_TUNE',
     'DIAGNOSIS',
     'DIRECT',
     'EVALUATE',

@@ -14,6 +14,7 @@ from pymoo.indicators.hv import HV
 from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 from scipy.spatial import cKDTree
 
+from hsehv_core.pareto import nondominated_2d  # its home; importable here too
 from hsehv_opt.space import DesignSpace
 
 REFERENCE_MARGIN = 0.1
@@ -27,17 +28,6 @@ def nondominated(F: np.ndarray) -> np.ndarray:
     if F.shape[1] == 2:
         return nondominated_2d(F)
     return np.asarray(NonDominatedSorting().do(F, only_non_dominated_front=True), dtype=int)
-
-
-def nondominated_2d(F: np.ndarray) -> np.ndarray:
-    """Indices of the non-dominated rows of a 2-objective matrix (minimisation), sorted by f0.
-
-    Vectorised (millions of points); of exact duplicates only the first is kept."""
-    F = np.asarray(F, float)
-    order = np.lexsort((F[:, 1], F[:, 0]))
-    f1 = F[order, 1]
-    prev_min = np.concatenate([[np.inf], np.minimum.accumulate(f1)[:-1]])
-    return order[f1 < prev_min]
 
 
 def reference_point(front: np.ndarray, margin: float = REFERENCE_MARGIN) -> np.ndarray:
