@@ -17,6 +17,7 @@
   <exec_depend>hsehv_msgs</exec_depend>
   <exec_depend>hsehv_sim</exec_depend>
   <exec_depend>hsehv_analysis</exec_depend>
+  <exec_depend>hsehv_control</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

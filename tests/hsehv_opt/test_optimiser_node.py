@@ -426,3 +426,99 @@ def test_integer_for_float_parameter_and_unknown_name(start_node, rclpy_node):
     assert not res.successful and 'amplitude' in res.reason  # 0 m is outside its range
     req.parameters[0].name, req.parameters[0].value.integer_value = 'rated_load', 1200
     assert call(node, client, req).results[0].successful
+
+
+TUNE = dict(controller='skyhook', speed=5.0, tune_travel=20.0, population=6, generations=2, seed=3)
+"""A tiny tuning of the skyhook controller: 6 x 2 rides of 4 s at 5 m/s over the node's sine rail."""
+
+
+def test_service_tunes_a_controller(optimiser):
+    import json
+
+    node, cl = optimiser
+    res = call(node, cl['optimise'], optimise_request(**TUNE, force_limit=200.0), timeout=600.0)
+    assert res.success, res.message + node.proc.output()[-2000:]
+    assert res.pareto and len(res.pareto_force) == len(res.pareto) == res.pareto_size
+    assert all(0.0 < f < 0.99 * 200.0 for f in res.pareto_force)
+    assert all(d.d1 > 0 and math.isnan(d.d2) for d in res.pareto)
+    assert res.pareto[0].k == pytest.approx(1.0e5) and res.pareto[0].shoe_distance == pytest.approx(6.5)
+    opts = json.loads(res.controller_options)
+    assert opts['controller'] == 'skyhook' and opts['units'] == {'gain': 'N s/m'}
+    assert len(opts['front']) == len(res.pareto) and opts['chosen']['gain'] > 0
+    assert res.chosen.d1 == res.chosen_d1_verified and res.chosen.d1 < opts['passive_m_s2']
+    assert res.evaluations >= 12 and 'skyhook tuned: gain =' in res.message
+    # the front runs from low force to low vibration
+    assert sorted(res.pareto_force, reverse=True) == list(res.pareto_force)
+    phases = {m.phase for m in node.progress}
+    assert node.spin_until(lambda: any(m.phase == 'done' for m in node.progress), 10.0), phases
+    assert 'searching' in phases
+
+
+def test_action_tunes_a_controller_with_feedback_and_shoes(optimiser):
+    import json
+
+    from action_msgs.msg import GoalStatus
+
+    node, cl = optimiser
+    feedback: list = []
+    fields = dict(TUNE, tune_shoes=True, force_objective='rms')
+    sent = cl['action'].send_goal_async(goal(**fields), feedback_callback=feedback.append)
+    assert node.spin_until(sent.done, 20.0) and sent.result().accepted
+    fut = sent.result().get_result_async()
+    assert node.spin_until(fut.done, 600.0), node.proc.output()[-2000:]
+    res = fut.result()
+    assert res.status == GoalStatus.STATUS_SUCCEEDED, res.result.message
+    opts = json.loads(res.result.controller_options)
+    assert opts['variables'] == ['gain', 'k', 'c'] and opts['effort'] == 'rms'
+    assert opts['units']['k'] == 'N/m' and len(res.result.pareto_force) == len(res.result.pareto)
+    assert [d.k for d in res.result.pareto] == pytest.approx([m['k'] for m in opts['front']])
+    assert node.spin_until(lambda: feedback and feedback[-1].feedback.progress.phase == 'done', 10.0)
+    gens = [f.feedback.progress.generation for f in feedback if f.feedback.progress.phase == 'searching']
+    assert max(gens) >= 1
+
+
+@pytest.mark.parametrize(
+    ('fields', 'needle'),
+    [
+        (dict(controller='pid'), "unknown controller 'pid'"),
+        (dict(controller='none'), 'unknown controller'),
+        (dict(controller='lqr', force_objective='max'), 'force_objective'),
+        (dict(controller='lqr', force_limit=float('nan')), 'force_limit must be finite'),
+        (dict(controller='lqr', tune_travel=10.0), 'tune_travel 10 m'),
+        (dict(controller='lqr', objective='paper_pp'), 'objective must be iso_a95 or iso_max_pp'),
+    ],
+)
+def test_bad_controller_requests_refused_and_node_keeps_serving(optimiser, fields, needle):
+    node, cl = optimiser
+    res = call(node, cl['optimise'], optimise_request(**fields))
+    assert not res.success and needle in res.message, res.message
+    assert not res.pareto and not res.controller_options
+    ok = call(node, cl['optimise'], optimise_request(**FAST))
+    assert ok.success and not ok.controller_options and not ok.pareto_force, ok.message
+
+
+def test_a_tuning_without_a_stable_design_within_the_limit_is_refused(optimiser):
+    """A 1 N limit: every skyhook design saturates, the tuning has no feasible member."""
+    node, cl = optimiser
+    res = call(node, cl['optimise'], optimise_request(**TUNE, force_limit=1.0), timeout=600.0)
+    assert not res.success and 'no feasible design' in res.message, res.message
+    assert node.proc.proc.poll() is None
+
+
+def test_cancel_a_controller_tuning(optimiser):
+    from action_msgs.msg import GoalStatus
+
+    node, cl = optimiser
+    feedback: list = []
+    fields = dict(TUNE, population=40, generations=50)
+    sent = cl['action'].send_goal_async(goal(**fields), feedback_callback=feedback.append)
+    assert node.spin_until(sent.done, 20.0) and sent.result().accepted
+    handle = sent.result()
+    assert node.spin_until(lambda: any(f.feedback.progress.phase == 'searching' for f in feedback), 60.0)
+    cancel = handle.cancel_goal_async()
+    result = handle.get_result_async()
+    assert node.spin_until(result.done, 60.0), node.proc.output()[-2000:]
+    assert node.spin_until(cancel.done, 5.0)
+    res = result.result()
+    assert res.status == GoalStatus.STATUS_CANCELED, res.result.message
+    assert 'cancelled' in res.result.message and node.proc.proc.poll() is None

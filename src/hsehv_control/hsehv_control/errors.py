@@ -3,3 +3,7 @@
 
 class ControllerError(ValueError):
     """A controller cannot be made: bad option, force limit, car, or an unstable design (one line)."""
+
+
+class TuneCancelled(Exception):  # noqa: N818 - a request, not a failure
+    """A tuning run stopped through its cancel callback."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -24,7 +24,7 @@ from pymoo.core.problem import Problem
 
 from hsehv_core.pareto import nondominated_2d, select
 
-from .errors import ControllerError
+from .errors import ControllerError, TuneCancelled
 from .evaluate import DEFAULT_SETTLE_S, evaluate, ride_figures
 
 DEFAULT_VARIABLES = {
@@ -99,8 +99,10 @@ class ControllerProblem(Problem):
         objective: str,
         effort: str,
         shoes: tuple[str, ...],
+        cancel: Callable[[], bool] | None = None,
     ) -> None:
         self.controller = controller
+        self.cancel = cancel
         self.names = list(bounds)
         self.shoes = shoes
         self.ride = ride
@@ -128,6 +130,9 @@ class ControllerProblem(Problem):
             kw['car'] = replace(kw['car'], **shoe)
             kw['plant'] = replace(kw.get('plant') or self.ride['car'], **shoe)
         key = tuple(sorted(shoe.items()))
+        if self.cancel is not None and self.cancel():
+            msg = f'{self.controller}: tuning cancelled after {self.evaluations} rides'
+            raise TuneCancelled(msg)
         self.evaluations += 1
         try:
             ev = evaluate(controller=self.controller, options=opts, passive=self.passive_cache.get(key),
@@ -164,12 +169,17 @@ def tune_controller(
     generations: int = 4,
     seed: int = 0,
     weight: float = 0.6,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    shoe_bounds: Mapping[str, tuple[float, float]] | None = None,
 ) -> TuneResult:
     """Tune ``controller`` on the ride ``ride`` (the keyword arguments of
     :func:`hsehv_control.evaluate.evaluate` but the controller's: car, plant, rail, speed, travel,
     force_limit, ...). ``variables``: option -> (low, high), default :data:`DEFAULT_VARIABLES`;
     ``tune_shoes`` adds the shoes' k and c (car and plant alike). ``weight``: hsehv_core.pareto.select's
-    lambda on the ride objective for the chosen design."""
+    lambda on the ride objective for the chosen design. ``progress(generation, evaluations)`` is
+    called after every generation; ``cancel()`` is asked before every ride (true: TuneCancelled).
+    ``shoe_bounds``: the k and c bounds of ``tune_shoes`` (default :data:`SHOE_VARIABLES`)."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.optimize import minimize
 
@@ -184,7 +194,7 @@ def tune_controller(
         raise ControllerError(msg)
     bounds = dict(variables if variables is not None else DEFAULT_VARIABLES.get(controller, {}))
     if tune_shoes:
-        bounds.update(SHOE_VARIABLES)
+        bounds.update(shoe_bounds if shoe_bounds is not None else SHOE_VARIABLES)
     if not bounds:
         msg = f'{controller}: nothing to tune (no variables; the passive car has no options)'
         raise ControllerError(msg)
@@ -204,9 +214,20 @@ def tune_controller(
         objective=objective,
         effort=effort,
         shoes=shoes,
+        cancel=cancel,
     )
+
+    def callback(algorithm) -> None:
+        if progress is not None:
+            progress(int(algorithm.n_gen), problem.evaluations)
+
     res = minimize(
-        problem, NSGA2(pop_size=int(pop_size)), ('n_gen', int(generations)), seed=int(seed), verbose=False
+        problem,
+        NSGA2(pop_size=int(pop_size)),
+        ('n_gen', int(generations)),
+        seed=int(seed),
+        verbose=False,
+        callback=callback,
     )
     pop = res.pop
     G = pop.get('G')

@@ -146,8 +146,13 @@ REQUEST_FIELDS = (
 )
 """The OptimiserConfig fields an Optimise request (service and action, the same fields in this order)
 may set; tests/hsehv_opt/test_request_fields.py checks the .srv, the .action and the node against it."""
-REQUEST_NODE_FIELDS = ('max_pareto', 'pareto_csv', 'ride_path', 'ride_topic')
-"""The request fields that the node reads itself (after REQUEST_FIELDS in the .srv and the .action)."""
+REQUEST_NODE_FIELDS = (
+    'max_pareto', 'pareto_csv', 'ride_path', 'ride_topic',
+    'controller', 'force_objective', 'tune_shoes', 'force_limit', 'tune_travel',
+)
+"""The request fields that the node reads itself (after REQUEST_FIELDS in the .srv and the .action);
+``controller`` and the four after it select the tuning of an active-guide controller
+(:func:`hsehv_control.tune.tune_controller`) instead of the passive optimisation."""
 
 
 def from_mapping(data: Mapping[str, Any], base: OptimiserConfig | None = None) -> OptimiserConfig:

@@ -10,6 +10,9 @@
 * Service ``~/identify`` (hsehv_msgs/srv/Identify) and ``ride_path`` in ``~/optimise`` and the action:
   identify the car measured in a recording, then optimise that car under the identified rail
   (:mod:`hsehv_opt.nodes.ride_services`).
+* ``controller`` in ``~/optimise`` and the action: tune that active-guide controller instead
+  (:mod:`hsehv_opt.nodes.control_tuning`): the front in ``pareto`` and ``pareto_force``, the tuned
+  options in ``controller_options``.
 * Topic ``~/progress`` (hsehv_msgs/msg/OptimiseProgress, reliable, volatile, depth 100): every phase
   change and at most 10 reports per second in between.
 
@@ -52,6 +55,7 @@ from hsehv_core.text import one_line
 from hsehv_opt.config import NODE_ONLY_KEYS, REQUEST_FIELDS, OptimiserConfig, from_mapping
 from hsehv_opt.errors import CancelledError, InvalidInputError, OptimiserError
 from hsehv_opt.evaluation import WorkerProcess
+from hsehv_opt.nodes import control_tuning
 from hsehv_opt.nodes.ride_services import RideServices
 from hsehv_opt.objectives import OBJECTIVES, natural_frequencies
 from hsehv_opt.workflow import check_work, evaluate_design, run
@@ -416,6 +420,8 @@ class OptimiserNode(Node):
                 out.success = False
                 out.message = f'invalid request: {one_line(exc)}'
                 return 'aborted'
+            if control_tuning.wanted(req):
+                return self._tune(req, out, cfg, limit, what, feedback)
             progress = Progress(self, cfg.generations, feedback)
             self.get_logger().info(
                 f'optimising ({what}): {cfg.algorithm} {cfg.population} x {cfg.generations}, '
@@ -471,6 +477,50 @@ class OptimiserNode(Node):
             return 'succeeded' if out.success else 'aborted'
         finally:
             self.slot.release()
+
+    def _tune(self, req, out, cfg: OptimiserConfig, limit: int, what: str, feedback) -> str:
+        """The tuning of ``req.controller`` (:mod:`hsehv_opt.nodes.control_tuning`), in the run slot."""
+        try:
+            kw = control_tuning.tuning_request(req, cfg)
+        except (OptimiserError, ValueError) as exc:
+            out.success = False
+            out.message = f'invalid request: {one_line(exc)}'
+            return 'aborted'
+        progress = Progress(self, kw['generations'], feedback)
+        self.get_logger().info(
+            f"tuning {kw['controller']} ({what}): {kw['pop_size']} x {kw['generations']}, "
+            f"{kw['objective']} against {kw['effort']} force, seed {kw['seed']}"
+        )
+        t0 = time.perf_counter()
+        try:
+            res = control_tuning.run_tuning(kw, cancel=self.slot.cancel.is_set, progress=progress)
+        except CancelledError as exc:
+            progress('cancelled')
+            out.success = False
+            out.message = f'cancelled: {exc}'
+            self.get_logger().info(out.message)
+            return 'canceled'
+        except (OptimiserError, ValueError) as exc:
+            progress('failed')
+            out.success = False
+            out.message = f'failed: {one_line(exc)}'
+            self.get_logger().warning(out.message)
+            return 'aborted'
+        except Exception as exc:  # noqa: BLE001 - report, keep serving
+            progress('failed')
+            self.get_logger().error(f'tuning failed: {exc!r}')
+            out.success = False
+            out.message = f'failed: {type(exc).__name__}: {exc}'
+            return 'aborted'
+        progress('done')
+        idx = np.argsort(res.F[:, 0], kind='stable')[thin(len(res.F), limit)]
+        control_tuning.fill(out, res, kw, idx, time.perf_counter() - t0)
+        bad = control_tuning.problems(res, kw['ride']['force_limit'])
+        if bad:
+            out.success = False
+            out.message = f'untrustworthy result: {"; ".join(bad)} ({out.message})'
+        (self.get_logger().info if out.success else self.get_logger().warning)(out.message)
+        return 'succeeded' if out.success else 'aborted'
 
     def _fill(self, out, res, cfg: OptimiserConfig, limit: int) -> None:
         space = cfg.space()
