@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from helpers import run_module
-from hsehv_control.errors import ControllerError
+from hsehv_control.errors import ControllerError, TuneCancelled
 from hsehv_control.evaluate import evaluate, make_rail
 from hsehv_control.tune import tune_controller
 from hsehv_sim.car import KLK2
@@ -50,6 +50,31 @@ def test_tune_saturating_force_limit_is_infeasible():
     # 0.5 N: every design reaches the limit
     with pytest.raises(ControllerError, match='no feasible design'):
         tune_controller(controller='skyhook', ride=ride(force_limit=0.5), pop_size=2, generations=1)
+
+
+def test_tune_reports_each_generation_and_stops_when_cancelled():
+    seen: list = []
+    res = tune_controller(
+        controller='skyhook',
+        ride=ride(),
+        pop_size=2,
+        generations=2,
+        progress=lambda g, n: seen.append((g, n)),
+        shoe_bounds={'k': (9.0e4, 1.1e5), 'c': (900.0, 1100.0)},
+        tune_shoes=True,
+    )
+    assert seen == [(1, 2), (2, 4)]
+    k = res.X[:, res.variables.index('k')]
+    assert np.all((k >= 9.0e4 * (1 - 1e-9)) & (k <= 1.1e5 * (1 + 1e-9)))
+    rides: list = []
+    with pytest.raises(TuneCancelled, match='after 1 rides'):
+        tune_controller(
+            controller='skyhook',
+            ride=ride(),
+            pop_size=4,
+            generations=2,
+            cancel=lambda: rides.append(1) or len(rides) > 1,
+        )
 
 
 @pytest.mark.slow
