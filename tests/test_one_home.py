@@ -167,6 +167,24 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         {r for r in _defined('evaluate') if r.startswith('hsehv_control/')},
         {'hsehv_control/hsehv_control/evaluate.py'},
     ),
+    (
+        'fixed-offset decoding of Imu, AccelStamped and CarState blocks',
+        'def decode_at / decode_carstate_blocks / _carstate_layout',
+        _defined('decode_at') | _defined('decode_carstate_blocks') | _defined('_carstate_layout'),
+        {'hsehv_analysis/hsehv_analysis/recordings/cdr.py'},
+    ),
+    (
+        'rosbag2 messages in bulk',
+        'def bulk_blocks',
+        _defined('bulk_blocks'),
+        {'hsehv_analysis/hsehv_analysis/recordings/bulkread.py'},
+    ),
+    (
+        'the warm bag-analysis process',
+        'class BagWorker',
+        _defined('BagWorker'),
+        {'hsehv_analysis/hsehv_analysis/recordings/bagjob.py'},
+    ),
     ('stamps', 'def from_ns', _defined('from_ns'), {'hsehv_ros/hsehv_ros/stamps.py'}),
     (
         'QoS',

@@ -175,6 +175,10 @@ CARSTATE_ARRAYS = (
 )
 
 
+PASSIVE = {'active': False, 'force': np.zeros(0), 'force_missing': 0}
+"""The active-guide fields of a passive car's CarState."""
+
+
 def hostile_carstate(count: int) -> list[bytes]:
     """CarState blocks of 10 samples with dt = nan, as a hostile peer sends them."""
     ts = typestore()
@@ -194,6 +198,7 @@ def hostile_carstate(count: int) -> list[bytes]:
             floor_point_offset=0.0,
             **dict.fromkeys(CARSTATE_ARRAYS, zero),
             trip_end=False,
+            **PASSIVE,
         )
         out.append(bytes(ts.serialize_cdr(msg, 'hsehv_msgs/msg/CarState')))
     return out
@@ -252,6 +257,7 @@ def test_two_carstate_sources_switching_trips_are_said() -> None:
                 floor_point_offset=0.0,
                 **dict.fromkeys(CARSTATE_ARRAYS, np.zeros(10)),
                 trip_end=False,
+                **PASSIVE,
             )
             raws.append(bytes(ts.serialize_cdr(msg, 'hsehv_msgs/msg/CarState')))
     live = LiveAnalysis(kind='car_state', options=AnalysisOptions(), source='/car/state')

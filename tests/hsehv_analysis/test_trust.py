@@ -421,7 +421,6 @@ def test_carstate_blocks_decode_at_fixed_offsets() -> None:
 
 def test_active_guide_carstate_blocks_decode_at_fixed_offsets_too(monkeypatch) -> None:
     """Blocks with the applied forces (simulator active) take the fast path, not rosbags per block."""
-    import hsehv_analysis.iso.livestream as ls
 
     if 'hsehv_msgs/msg/CarState' not in typestore().types:
         pytest.skip('hsehv_msgs definitions not found')
@@ -431,7 +430,7 @@ def test_active_guide_carstate_blocks_decode_at_fixed_offsets_too(monkeypatch) -
     def no_slow_path(*args, **kwargs):
         raise AssertionError('decoded one by one')
 
-    store = ls.typestore()
+    store = typestore()
     monkeypatch.setattr(store, 'deserialize_cdr', no_slow_path)
     batch = decode_carstate_blocks(raws[:-1])  # the last block is shorter: its own layout
     assert batch.malformed == 0

@@ -23,6 +23,8 @@ DEFAULT_BANDWIDTH_HZ = 20.0
 """Corner frequency of the actuator's first-order lag [Hz]."""
 DEFAULT_FORCE_LIMIT = 300.0
 """Largest force one actuator gives [N]."""
+FORCE_LIMIT_RANGE = (0.0, 1.0e6)
+"""Range of a node's force_limit parameter [N] (the simulator's and the guide controller's)."""
 
 
 class ActuatorModel:

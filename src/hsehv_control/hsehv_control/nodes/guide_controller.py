@@ -35,7 +35,8 @@ from hsehv_ros.entry import run
 from hsehv_ros.lockstep import FORCE_TOPIC, LOCKSTEP_QOS, SENSORS_TOPIC, DirectSubscription
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import check_readable
-from hsehv_sim.car import CarParameters
+from hsehv_sim.actuator import FORCE_LIMIT_RANGE
+from hsehv_sim.car import CAR_RANGES, CarParameters
 from hsehv_sim.errors import SimulatorError
 from hsehv_sim.sensors import SensorReading
 
@@ -71,9 +72,21 @@ OPTIONS = (
 )
 """(name, description, unit) of the controller options, parameters ``options.<name>``."""
 
+
+def _car_spec(name: str, description: str, unit: str) -> Spec:
+    low, high = CAR_RANGES[name]
+    return Spec(name=name, description=description, unit=unit, low=low, high=high)
+
+
 SPECS = (
     Spec(name='controller', description='controller', choices=CONTROLLERS),
-    Spec(name='force_limit', description='largest command per actuator', unit='N', low=0.0, high=1.0e6),
+    Spec(
+        name='force_limit',
+        description='largest command per actuator',
+        unit='N',
+        low=FORCE_LIMIT_RANGE[0],
+        high=FORCE_LIMIT_RANGE[1],
+    ),
     Spec(
         name='dt',
         description='sample period designed for (redesigned for the dt the sensors carry)',
@@ -81,13 +94,13 @@ SPECS = (
         low=1.0e-5,
         high=1.0,
     ),
-    Spec(name='m', description='empty car mass', unit='kg', low=1.0, high=1.0e6),
-    Spec(name='J', description='moment of inertia about the mass centre', unit='kg m^2', low=1.0, high=1.0e7),
-    Spec(name='k', description='guide-shoe stiffness', unit='N/m', low=1.0, high=1.0e9),
-    Spec(name='c', description='guide-shoe damping', unit='N s/m', low=0.0, high=1.0e7),
-    Spec(name='l1', description='mass centre to upper shoes', unit='m', low=0.01, high=50.0),
-    Spec(name='l2', description='mass centre to lower shoes', unit='m', low=0.01, high=50.0),
-    Spec(name='load', description='passenger load added to the mass', unit='kg', low=0.0, high=1.0e5),
+    _car_spec('m', 'empty car mass', 'kg'),
+    _car_spec('J', 'moment of inertia about the mass centre', 'kg m^2'),
+    _car_spec('k', 'guide-shoe stiffness', 'N/m'),
+    _car_spec('c', 'guide-shoe damping', 'N s/m'),
+    _car_spec('l1', 'mass centre to upper shoes', 'm'),
+    _car_spec('l2', 'mass centre to lower shoes', 'm'),
+    _car_spec('load', 'passenger load added to the mass', 'kg'),
     Spec(name='rail_map', description='rail map file (CSV or JSON) for map and lqr_map; empty: none'),
     Spec(
         name='map_dirs',
@@ -212,7 +225,7 @@ class GuideControllerNode(Node):
                 )
             except (ControllerError, ValueError) as exc:
                 self.get_logger().error(
-                    f'cannot design {values["controller"]} for dt={dt:g} s: {" ".join(str(exc).split())}; '
+                    f'cannot design {values["controller"]} for dt={dt:g} s: {one_line(exc)}; '
                     'answering NaN (the simulator holds zero force)'
                 )
                 self.controller = None

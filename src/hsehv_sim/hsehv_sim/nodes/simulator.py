@@ -47,7 +47,7 @@ from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
 from ..active import ActiveRide
-from ..actuator import ActuatorModel
+from ..actuator import FORCE_LIMIT_RANGE, ActuatorModel
 from ..car import CAR_RANGES, CarParameters
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
@@ -95,7 +95,11 @@ SPECS = DESIGN + (
         'guide_controller',
     ),
     Spec(
-        name='force_limit', description='largest force of an actuator (active)', unit='N', low=0.0, high=1.0e6
+        name='force_limit',
+        description='largest force of an actuator (active)',
+        unit='N',
+        low=FORCE_LIMIT_RANGE[0],
+        high=FORCE_LIMIT_RANGE[1],
     ),
     Spec(
         name='actuator_delay',
