@@ -12,12 +12,20 @@ peak and rms force) come from the bag.
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
+from hsehv_analysis.iso.weighting import apply_exact
+from hsehv_control.evaluate import ride_figures
+from hsehv_control.railmap import RailMap
 from hsehv_core.units import MG
+from hsehv_sim.car import CarParameters
+
+from . import ride_case
+from .settings import StudyError
 
 CONTROLLERS = ('none', 'skyhook', 'lqr', 'lqr_map')
 NAMES = {'none': 'passive', 'skyhook': 'skyhook', 'lqr': 'LQR (LQG)', 'lqr_map': 'LQR + rail map'}
@@ -74,12 +82,8 @@ def _ride(
     acfg: dict,
     rail_map: Path | None,
 ) -> dict:
-    from .study import StudyError
-
     bag = out / 'bags' / f'active_{name}'
     if bag.exists():
-        import shutil
-
         shutil.rmtree(bag)
     sim = graph.start(
         'hsehv_sim',
@@ -156,13 +160,6 @@ def _ride(
 def run(client, graph, out: Path, settings: dict, identified: dict | None) -> dict:
     """The active case on the study's graph (the study's simulator and rail_profile are stopped
     first: one car on car/state). Returns its summary."""
-    from hsehv_analysis.iso.weighting import apply_exact
-    from hsehv_control.evaluate import ride_figures
-    from hsehv_control.railmap import RailMap
-    from hsehv_sim.car import CarParameters
-
-    from . import ride_case
-
     t_start = time.monotonic()
     cfg, acfg = settings['ride'], settings['active']
     car = CarParameters(**{k: float(v) for k, v in cfg['car'].items()})

@@ -37,7 +37,7 @@ from hsehv_ros.qos import STREAM_QOS
 from hsehv_sim.car import KLK2
 from hsehv_sim.motion import JerkLimitedTrip
 
-from . import ride_case
+from . import active_case, ride_case
 from .graph import Graph, GraphError, config_file
 from .report import write_outputs
 from .settings import StudyError, load_settings, search_fields
@@ -325,8 +325,6 @@ def study(out: Path, settings: dict) -> dict:
             with open(out / 'report.md', 'a') as report:
                 report.write('\n' + ride_case.report_section(summary['ride']))
         if settings.get('active', {}).get('enabled', False):
-            from . import active_case
-
             identified = summary.get('ride', {}).get('identified')
             summary['active'] = active_case.run(client, graph, out, settings, identified)
             with open(out / 'report.md', 'a') as report:
