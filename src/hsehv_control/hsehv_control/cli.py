@@ -16,9 +16,17 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from hsehv_core.cliargs import EXIT_BAD_INPUT, OneLineParser, finite, key_value, non_negative, positive
+from hsehv_core.cliargs import (
+    EXIT_BAD_INPUT,
+    OneLineParser,
+    finite,
+    key_range,
+    key_value,
+    non_negative,
+    positive,
+)
 from hsehv_core.jsonable import jsonable
-from hsehv_core.schema import CONTROL_EVALUATE, tagged
+from hsehv_core.schema import CONTROL_EVALUATE, CONTROL_TUNE, tagged
 from hsehv_core.units import MG
 from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
 from hsehv_sim.car import KLK2, KLK2_RATED_SPEED, CarParameters
@@ -29,6 +37,7 @@ from .controllers import CONTROLLERS
 from .errors import ControllerError
 from .evaluate import DEFAULT_SETTLE_S, RAILS, evaluate, make_rail, write_trace
 from .railmap import RailMap
+from .tune import DEFAULT_VARIABLES, tune_controller
 
 
 def add_ride_arguments(p: argparse.ArgumentParser) -> None:
@@ -142,8 +151,6 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument('--save-map', metavar='FILE', help='write the rail map used (CSV, or JSON by suffix)')
     ev.add_argument('--trace', metavar='FILE.csv', help='write the active ride, one row per sample')
     ev.add_argument('--json', action='store_true', help='print one JSON object')
-    from .tune import add_tune_parser
-
     add_tune_parser(sub)
     return p
 
@@ -225,13 +232,73 @@ def _evaluate(args) -> int:
     return 0
 
 
+def add_tune_parser(sub) -> None:
+    """The ``tune`` subcommand."""
+    tp = sub.add_parser('tune', help='NSGA-II over the controller options: ride quality against force')
+    add_ride_arguments(tp)
+    tp.set_defaults(travel=40.0)
+    tp.add_argument('--controller', choices=tuple(DEFAULT_VARIABLES), default='lqr')
+    tp.add_argument(
+        '--var',
+        type=key_range,
+        action='append',
+        default=[],
+        metavar='NAME=LOW:HIGH',
+        help="a variable and its bounds (repeatable; default: the controller's own)",
+    )
+    tp.add_argument(
+        '--option',
+        type=key_value,
+        action='append',
+        default=[],
+        metavar='KEY=VALUE',
+        help='a fixed controller option (repeatable)',
+    )
+    tp.add_argument('--tune-shoes', action='store_true', help="also tune the shoes' k and c")
+    tp.add_argument('--objective', choices=('a95', 'max_pkpk'), default='a95')
+    tp.add_argument('--effort', choices=('peak', 'rms'), default='peak')
+    tp.add_argument('--pop-size', type=int, default=8)
+    tp.add_argument('--generations', type=int, default=4)
+    tp.add_argument('--seed', type=int, default=0)
+    tp.add_argument('--json', action='store_true', help='print one JSON object')
+
+
+def run_tune(args) -> int:
+    """The ``tune`` subcommand."""
+    ride = ride_kwargs(args)
+    res = tune_controller(
+        controller=args.controller,
+        ride=ride,
+        variables=dict(args.var) or None,
+        options=dict(args.option),
+        tune_shoes=args.tune_shoes,
+        objective=args.objective,
+        effort=args.effort,
+        pop_size=args.pop_size,
+        generations=args.generations,
+        seed=args.seed,
+    )
+    if args.json:
+        print(json.dumps(jsonable(tagged(CONTROL_TUNE, res.as_dict())), indent=2))
+        return 0
+    print(
+        f'{args.controller}: front of {len(res.F)} designs from {res.evaluations} rides '
+        f'(passive {args.objective} {res.passive / MG:.3f} mg)'
+    )
+    for i, (x, f) in enumerate(zip(res.X, res.F)):
+        mark = '*' if i == res.chosen else ' '
+        vals = ' '.join(f'{n}={v:.4g}' for n, v in zip(res.variables, x))
+        print(f' {mark} {args.objective} {f[0] / MG:8.3f} mg  {args.effort} force {f[1]:7.1f} N  {vals}')
+    for note in res.notes:
+        print(f'note: {note}')
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == 'evaluate':
             return _evaluate(args)
-        from .tune import run_tune
-
         return run_tune(args)
     except (ControllerError, SimulatorError, ValueError) as exc:
         print(f'python -m hsehv_control {args.command}: error: {exc}', file=sys.stderr)

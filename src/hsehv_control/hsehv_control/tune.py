@@ -14,7 +14,6 @@ weighted choice (both :mod:`hsehv_core.pareto`, lambda on the ride objective).
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
@@ -263,77 +262,3 @@ def tune_controller(
         passive=passive,
         notes=notes,
     )
-
-
-
-
-def add_tune_parser(sub) -> None:
-    """The ``tune`` subcommand."""
-    from hsehv_core.cliargs import key_range, key_value
-
-    from .cli import add_ride_arguments
-
-    tp = sub.add_parser('tune', help='NSGA-II over the controller options: ride quality against force')
-    add_ride_arguments(tp)
-    tp.set_defaults(travel=40.0)
-    tp.add_argument('--controller', choices=tuple(DEFAULT_VARIABLES), default='lqr')
-    tp.add_argument(
-        '--var',
-        type=key_range,
-        action='append',
-        default=[],
-        metavar='NAME=LOW:HIGH',
-        help="a variable and its bounds (repeatable; default: the controller's own)",
-    )
-    tp.add_argument(
-        '--option',
-        type=key_value,
-        action='append',
-        default=[],
-        metavar='KEY=VALUE',
-        help='a fixed controller option (repeatable)',
-    )
-    tp.add_argument('--tune-shoes', action='store_true', help="also tune the shoes' k and c")
-    tp.add_argument('--objective', choices=('a95', 'max_pkpk'), default='a95')
-    tp.add_argument('--effort', choices=('peak', 'rms'), default='peak')
-    tp.add_argument('--pop-size', type=int, default=8)
-    tp.add_argument('--generations', type=int, default=4)
-    tp.add_argument('--seed', type=int, default=0)
-    tp.add_argument('--json', action='store_true', help='print one JSON object')
-
-
-def run_tune(args) -> int:
-    """The ``tune`` subcommand."""
-    from hsehv_core.jsonable import jsonable
-    from hsehv_core.schema import CONTROL_TUNE, tagged
-    from hsehv_core.units import MG
-
-    from .cli import ride_kwargs
-
-    ride = ride_kwargs(args)
-    res = tune_controller(
-        controller=args.controller,
-        ride=ride,
-        variables=dict(args.var) or None,
-        options=dict(args.option),
-        tune_shoes=args.tune_shoes,
-        objective=args.objective,
-        effort=args.effort,
-        pop_size=args.pop_size,
-        generations=args.generations,
-        seed=args.seed,
-    )
-    if args.json:
-        print(json.dumps(jsonable(tagged(CONTROL_TUNE, res.as_dict())), indent=2))
-        return 0
-    print(
-        f'{args.controller}: front of {len(res.F)} designs from {res.evaluations} rides '
-        f'(passive {args.objective} {res.passive / MG:.3f} mg)'
-    )
-    for i, (x, f) in enumerate(zip(res.X, res.F)):
-        mark = '*' if i == res.chosen else ' '
-        vals = ' '.join(f'{n}={v:.4g}' for n, v in zip(res.variables, x))
-        print(f' {mark} {args.objective} {f[0] / MG:8.3f} mg  {args.effort} force {f[1]:7.1f} N  {vals}')
-    for note in res.notes:
-        print(f'note: {note}')
-    return 0
