@@ -126,7 +126,7 @@ def bench_sweep(n_designs: int, client: object) -> dict[str, object]:
     import numpy as np
 
     from hsehv_opt.config import OptimiserConfig
-    from hsehv_opt.sweep import evaluate, grid_designs, parse_ranges
+    from hsehv_opt.studies.sweep import evaluate, grid_designs, parse_ranges
 
     side = round(n_designs ** (1 / 3))
     x = grid_designs(parse_ranges([f'k=2e5:5e5:{side}', f'c=500:5000:{side}',

@@ -32,10 +32,10 @@ for sub in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis'):
 import numpy as np  # noqa: E402
 
 from hsehv_opt.algorithms import GASettings  # noqa: E402
-from hsehv_opt.comparison import compare_algorithms  # noqa: E402
 from hsehv_opt.config import OptimiserConfig  # noqa: E402
-from hsehv_opt.direct import direct_optimise, surrogate_vs_direct, true_reference  # noqa: E402
 from hsehv_opt.problem import DesignProblem  # noqa: E402
+from hsehv_opt.studies.comparison import compare_algorithms  # noqa: E402
+from hsehv_opt.studies.direct import direct_optimise, surrogate_vs_direct, true_reference  # noqa: E402
 from hsehv_opt.workflow import run  # noqa: E402
 
 

@@ -82,7 +82,7 @@ def test_guide_controller_yaml_is_the_klk2_and_the_library_options():
 
 
 def test_simulator_yaml_actuator_and_sensors_are_the_library_defaults():
-    from hsehv_sim import actuator, sensors
+    from hsehv_sim.active import actuator, sensors
 
     p = _params('hsehv_sim', 'simulator.yaml', 'simulator')
     assert (p['force_limit'], p['actuator_delay'], p['actuator_bandwidth']) == (

@@ -124,7 +124,12 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         {CORE + 'pareto.py'},
     ),
     ('archive merge', 'def merge_archive', _defined('merge_archive'), {'hsehv_opt/hsehv_opt/algorithms.py'}),
-    ('Table 2 as data', 'def load_table2', _defined('load_table2'), {'hsehv_opt/hsehv_opt/table2.py'}),
+    (
+        'Table 2 as data',
+        'def load_table2',
+        _defined('load_table2'),
+        {'hsehv_opt/hsehv_opt/studies/table2.py'},
+    ),
     (
         'a node process',
         'class NodeProcess',
@@ -147,13 +152,13 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         'the car with active guides',
         'class ActiveRide',
         _defined('ActiveRide'),
-        {'hsehv_sim/hsehv_sim/active.py'},
+        {'hsehv_sim/hsehv_sim/active/plant.py'},
     ),
     (
         'actuator and active-guide sensor models',
         'class ActuatorModel / GuideSensorModel / SensorReading',
         _defined('ActuatorModel') | _defined('GuideSensorModel') | _defined('SensorReading'),
-        {'hsehv_sim/hsehv_sim/actuator.py', 'hsehv_sim/hsehv_sim/sensors.py'},
+        {'hsehv_sim/hsehv_sim/active/actuator.py', 'hsehv_sim/hsehv_sim/active/sensors.py'},
     ),
     (
         'guide controllers, the rail map',

@@ -175,7 +175,7 @@ def test_control_tune_json() -> None:
 @pytest.mark.slow
 def test_optimise_and_identify_json(tmp_path: Path) -> None:
     from hsehv_opt.samples import write_samples
-    from hsehv_opt.table2 import load_table2
+    from hsehv_opt.studies.table2 import load_table2
     from hsehv_sim.car import KLK2
     from hsehv_sim.motion import JerkLimitedTrip
     from hsehv_sim.rail import GuideRailProfile

@@ -9,8 +9,8 @@ import pytest
 
 from hsehv_control.controllers import CONTROLLERS, ControllerError, make_controller
 from hsehv_control.railmap import RailMap
+from hsehv_sim.active.sensors import SensorReading
 from hsehv_sim.car import KLK2
-from hsehv_sim.sensors import SensorReading
 
 DT = 1.0e-3
 FLAT_MAP = RailMap(height=np.array([0.0, 500.0]), deviation=np.zeros((2, 4)))

@@ -7,7 +7,7 @@ import pytest
 
 from hsehv_control.errors import ControllerError
 from hsehv_control.railmap import RailMap, integrate_twice
-from hsehv_sim.active import simulate_active
+from hsehv_sim.active.plant import simulate_active
 from hsehv_sim.car import KLK2
 from hsehv_sim.motion import ConstantSpeed
 from hsehv_sim.rail import GuideRailProfile

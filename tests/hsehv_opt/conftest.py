@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hsehv_opt.space import DesignSpace
+from hsehv_opt.studies.table2 import load_table2
 from hsehv_opt.surrogate import Surrogate
-from hsehv_opt.table2 import load_table2
 
 
 @pytest.fixture(scope='session')

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from hsehv_opt.algorithms import GASettings
-from hsehv_opt.comparison import compare_algorithms
 from hsehv_opt.indicators import dense_reference_front, reference_point
 from hsehv_opt.problem import DesignProblem
+from hsehv_opt.studies.comparison import compare_algorithms
 
 
 def test_table5_rows(table2_surrogate, space):

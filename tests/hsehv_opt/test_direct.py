@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hsehv_opt.config import OptimiserConfig
-from hsehv_opt.direct import direct_optimise, surrogate_vs_direct, true_reference
+from hsehv_opt.studies.direct import direct_optimise, surrogate_vs_direct, true_reference
 from hsehv_opt.workflow import run
 
 

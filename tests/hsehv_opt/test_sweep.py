@@ -23,10 +23,10 @@ import pytest
 
 from helpers import run_module
 from hsehv_opt.config import OptimiserConfig
-from hsehv_opt.direct import direct_optimise, true_reference
 from hsehv_opt.errors import InvalidInputError
 from hsehv_opt.objectives import TrueModel, natural_frequencies
-from hsehv_opt.sweep import (
+from hsehv_opt.studies.direct import direct_optimise, true_reference
+from hsehv_opt.studies.sweep import (
     chunk_bounds,
     dask_client,
     evaluate,

@@ -9,8 +9,8 @@ from hsehv_opt.objectives import d3_linear_fit, natural_frequencies
 from hsehv_opt.problem import DesignProblem
 from hsehv_opt.selection import select
 from hsehv_opt.space import from_paper_units, to_paper_units
+from hsehv_opt.studies.table2 import load_table2
 from hsehv_opt.surrogate import quadratic_features
-from hsehv_opt.table2 import load_table2
 from hsehv_sim import paper
 
 EQ31_PRINTED = np.array(paper.EQ31_PRINTED)

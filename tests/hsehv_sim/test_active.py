@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from hsehv_sim.active import ActiveRide, simulate_active
-from hsehv_sim.actuator import ActuatorModel
+from hsehv_sim.active.actuator import ActuatorModel
+from hsehv_sim.active.plant import ActiveRide, simulate_active
+from hsehv_sim.active.sensors import GuideSensorModel
 from hsehv_sim.car import KLK2
 from hsehv_sim.errors import InvalidParameterError
 from hsehv_sim.motion import ConstantSpeed
 from hsehv_sim.pim import StreamingIntegrator
 from hsehv_sim.rail import GuideRailProfile
-from hsehv_sim.sensors import GuideSensorModel
 from hsehv_sim.statespace import CarSystem
 from hsehv_sim.trip import simulate_trip
 

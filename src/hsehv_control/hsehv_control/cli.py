@@ -28,10 +28,10 @@ from hsehv_core.cliargs import (
 from hsehv_core.jsonable import jsonable
 from hsehv_core.schema import CONTROL_EVALUATE, CONTROL_TUNE, tagged
 from hsehv_core.units import MG
-from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
+from hsehv_sim.active.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT
+from hsehv_sim.active.sensors import DEFAULT_ATHETA_NOISE, DEFAULT_AY_NOISE, DEFAULT_GAP_NOISE
 from hsehv_sim.car import KLK2, KLK2_RATED_SPEED, CarParameters
 from hsehv_sim.errors import SimulatorError
-from hsehv_sim.sensors import DEFAULT_ATHETA_NOISE, DEFAULT_AY_NOISE, DEFAULT_GAP_NOISE
 
 from .controllers import CONTROLLERS
 from .errors import ControllerError

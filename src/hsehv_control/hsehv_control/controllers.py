@@ -18,7 +18,7 @@ Names (:func:`make_controller`):
 - ``lqr_map``: both: the LQG works on the gaps minus the mapped rail, the feedforward cancels the
   mapped rail.
 
-A controller sees its :class:`~hsehv_sim.sensors.SensorReading` only: never the rail, the plant's
+A controller sees its :class:`~hsehv_sim.active.sensors.SensorReading` only: never the rail, the plant's
 true state or car, or the future (the map is an earlier ride's measurement, by height).
 """
 
@@ -30,16 +30,16 @@ from collections.abc import Mapping
 import numpy as np
 
 from hsehv_core.units import MG
-from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S
-from hsehv_sim.car import KLK2_RATED_SPEED, CarParameters
-from hsehv_sim.rail import FRA_CLASS6_ALIGNMENT, FRA_CLASS6_CUTOFF, FRA_K_FACTOR
-from hsehv_sim.sensors import (
+from hsehv_sim.active.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S
+from hsehv_sim.active.sensors import (
     DEFAULT_ATHETA_NOISE,
     DEFAULT_AY_NOISE,
     DEFAULT_GAP_NOISE,
     SensorReading,
     shoe_offsets,
 )
+from hsehv_sim.car import KLK2_RATED_SPEED, CarParameters
+from hsehv_sim.rail import FRA_CLASS6_ALIGNMENT, FRA_CLASS6_CUTOFF, FRA_K_FACTOR
 from hsehv_sim.statespace import CarSystem
 
 from .errors import ControllerError

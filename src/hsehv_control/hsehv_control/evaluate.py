@@ -20,12 +20,22 @@ import numpy as np
 
 from hsehv_analysis.iso.vibration import peak_to_peak
 from hsehv_analysis.iso.weighting import apply_exact
-from hsehv_sim.active import ActiveResult, simulate_active
-from hsehv_sim.actuator import DEFAULT_BANDWIDTH_HZ, DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT, ActuatorModel
+from hsehv_sim.active.actuator import (
+    DEFAULT_BANDWIDTH_HZ,
+    DEFAULT_DELAY_S,
+    DEFAULT_FORCE_LIMIT,
+    ActuatorModel,
+)
+from hsehv_sim.active.plant import ActiveResult, simulate_active
+from hsehv_sim.active.sensors import (
+    DEFAULT_ATHETA_NOISE,
+    DEFAULT_AY_NOISE,
+    DEFAULT_GAP_NOISE,
+    GuideSensorModel,
+)
 from hsehv_sim.car import CarParameters
 from hsehv_sim.motion import ConstantSpeed
 from hsehv_sim.rail import GuideRailProfile, JointProfile, RailProfile, RandomProfile, SineProfile
-from hsehv_sim.sensors import DEFAULT_ATHETA_NOISE, DEFAULT_AY_NOISE, DEFAULT_GAP_NOISE, GuideSensorModel
 
 from .controllers import make_controller
 from .errors import ControllerError
@@ -114,7 +124,7 @@ class RideFigures:
 
 
 def ride_figures(result: ActiveResult, *, settle_s: float = DEFAULT_SETTLE_S) -> RideFigures:
-    """Figures of a ride (:class:`hsehv_sim.active.ActiveResult`) after ``settle_s`` seconds."""
+    """Figures of a ride (:class:`hsehv_sim.active.plant.ActiveResult`) after ``settle_s`` seconds."""
     dt = float(result.t[1] - result.t[0])
     fs = 1.0 / dt
     k = int(round(settle_s / dt))

@@ -109,7 +109,7 @@ class RailMap:
     ) -> RailMap:
         """Map from a measured ride: sample period ``dt`` [s], car height (N,) [m], measured
         side-to-side and angular accelerations (N,) [m/s^2, rad/s^2] and gaps at shoes 1-4 (N, 4) [m]
-        (e.g. :class:`hsehv_sim.active.ActiveResult`'s ``measured_*``). Shoe displacements are the
+        (e.g. :class:`hsehv_sim.active.plant.ActiveResult`'s ``measured_*``). Shoe displacements are the
         accelerations integrated twice in the frequency domain above ``highpass_hz``; the rail at a
         shoe is gap + shoe displacement, averaged in bins of ``grid`` metres of car height."""
         height = np.asarray(height, dtype=float)

@@ -268,7 +268,7 @@ def cmd_optimise_ride(args) -> int:
 
 
 def cmd_table2(args) -> int:
-    from hsehv_opt.table2 import table2_report
+    from hsehv_opt.studies.table2 import table2_report
 
     rep = table2_report(
         generations=args.generations, seed=args.seed, weight=args.weight if args.weight else 0.6
@@ -314,9 +314,9 @@ def cmd_evaluate(args) -> int:
 def cmd_compare(args) -> int:
     from dataclasses import asdict
 
-    from hsehv_opt.comparison import compare_algorithms
     from hsehv_opt.indicators import reference_point
     from hsehv_opt.problem import DesignProblem
+    from hsehv_opt.studies.comparison import compare_algorithms
     from hsehv_opt.workflow import reference_front_for, run
 
     cfg = _config(args).replace(generations=1)
@@ -336,8 +336,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_direct(args) -> int:
-    from hsehv_opt.direct import direct_optimise, surrogate_vs_direct
-    from hsehv_opt.sweep import dask_client
+    from hsehv_opt.studies.direct import direct_optimise, surrogate_vs_direct
+    from hsehv_opt.studies.sweep import dask_client
     from hsehv_opt.workflow import run
 
     cfg = _config(args)
@@ -485,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ['sweep']:
-        from hsehv_opt.sweep import main as sweep_main
+        from hsehv_opt.studies.sweep import main as sweep_main
 
         return sweep_main(argv[1:])
     args = build_parser().parse_args(argv)

@@ -35,9 +35,9 @@ from hsehv_ros.entry import run
 from hsehv_ros.lockstep import FORCE_TOPIC, LOCKSTEP_QOS, SENSORS_TOPIC, DirectSubscription
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import check_readable
+from hsehv_sim.active.sensors import SensorReading
 from hsehv_sim.car import CarParameters
 from hsehv_sim.errors import SimulatorError
-from hsehv_sim.sensors import SensorReading
 
 from ..controllers import CONTROLLERS, Controller, make_controller
 from ..errors import ControllerError

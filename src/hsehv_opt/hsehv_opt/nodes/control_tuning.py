@@ -35,7 +35,7 @@ from hsehv_control.tune import DEFAULT_VARIABLES, SATURATION_MARGIN, TuneResult,
 from hsehv_core.pareto import select
 from hsehv_opt.config import OptimiserConfig
 from hsehv_opt.errors import CancelledError, InvalidInputError
-from hsehv_sim.actuator import DEFAULT_FORCE_LIMIT
+from hsehv_sim.active.actuator import DEFAULT_FORCE_LIMIT
 from hsehv_sim.car import KLK2
 from hsehv_sim.rail import SineProfile
 

@@ -46,12 +46,12 @@ from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
-from ..active import ActiveRide
-from ..actuator import ActuatorModel
+from ..active.actuator import ActuatorModel
+from ..active.plant import ActiveRide
+from ..active.sensors import GuideSensorModel
 from ..car import CAR_RANGES, CarParameters
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
-from ..sensors import GuideSensorModel
 from ..statespace import CarSystem, point_row
 
 GRAPH_PERIOD = 0.5

@@ -16,7 +16,7 @@ from hsehv_opt.objectives import TrueModel
 from hsehv_opt.problem import DesignProblem
 from hsehv_opt.selection import select
 from hsehv_opt.space import check_designs
-from hsehv_opt.sweep import evaluate
+from hsehv_opt.studies.sweep import evaluate
 
 #: Grid of the true model's reference front (each point one simulator evaluation).
 TRUE_REFERENCE_GRID = (121, 31, 11)

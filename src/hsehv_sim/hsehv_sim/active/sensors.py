@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .car import CarParameters
-from .errors import InvalidParameterError
-from .ride import G
+from ..car import CarParameters
+from ..errors import InvalidParameterError
+from ..ride import G
 
 DEFAULT_AY_NOISE = 0.3e-3 * G
 """Accelerometer noise, 0.3 mg rms [m/s^2]."""

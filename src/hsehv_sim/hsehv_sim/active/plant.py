@@ -20,15 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..car import CarParameters
+from ..errors import InvalidParameterError
+from ..motion import ConstantSpeed, JerkLimitedTrip
+from ..pim import LinearLoadStepper
+from ..rail import RailProfile
+from ..statespace import CarSystem
+from ..trip import trip_excitation
 from .actuator import ActuatorModel
-from .car import CarParameters
-from .errors import InvalidParameterError
-from .motion import ConstantSpeed, JerkLimitedTrip
-from .pim import LinearLoadStepper
-from .rail import RailProfile
 from .sensors import GuideSensorModel, SensorReading
-from .statespace import CarSystem
-from .trip import trip_excitation
 
 
 @dataclass

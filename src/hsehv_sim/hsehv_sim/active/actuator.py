@@ -15,7 +15,7 @@ from collections import deque
 
 import numpy as np
 
-from .errors import InvalidParameterError
+from ..errors import InvalidParameterError
 
 DEFAULT_DELAY_S = 0.002
 """Transport delay of the actuator and its drive [s]."""
