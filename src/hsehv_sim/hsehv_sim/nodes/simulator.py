@@ -13,10 +13,10 @@ with a CarState block that holds no samples, ``trip_end = true`` and ``first_seq
 samples the trip got, so that ``first_sequence < trip_samples`` tells subscribers it is incomplete.
 
 Active mode (``active: true``; the active guide of issue 18, docs/control.md): the car carries an
-actuator at each shoe (:class:`hsehv_sim.actuator.ActuatorModel`: ``force_limit``,
+actuator at each shoe (:class:`hsehv_sim.active.actuator.ActuatorModel`: ``force_limit``,
 ``actuator_delay``, ``actuator_bandwidth``) and the guide sensors
-(:class:`hsehv_sim.sensors.GuideSensorModel`: ``sensor_*_noise``, ``sensor_seed``), stepped sample by
-sample by :class:`hsehv_sim.active.ActiveRide` (the same stepper as ``python -m hsehv_control
+(:class:`hsehv_sim.active.sensors.GuideSensorModel`: ``sensor_*_noise``, ``sensor_seed``), stepped sample by
+sample by :class:`hsehv_sim.active.plant.ActiveRide` (the same stepper as ``python -m hsehv_control
 evaluate``). Each sample it publishes ``guide/sensors`` (hsehv_msgs/GuideSensors, ``sequence`` = the
 sample's index in the trip) and waits for the ``guide/force`` (hsehv_msgs/GuideForce) with that
 sequence and stamp, at most ``answer_timeout`` wall seconds, taking it directly from the subscription
@@ -46,12 +46,12 @@ from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
-from ..active import ActiveRide
-from ..actuator import FORCE_LIMIT_RANGE, ActuatorModel
+from ..active.actuator import FORCE_LIMIT_RANGE, ActuatorModel
+from ..active.plant import ActiveRide
+from ..active.sensors import GuideSensorModel
 from ..car import CAR_RANGES, CarParameters
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
-from ..sensors import GuideSensorModel
 from ..statespace import CarSystem, point_row
 
 GRAPH_PERIOD = 0.5
