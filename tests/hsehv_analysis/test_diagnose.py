@@ -283,10 +283,10 @@ def test_needs_traces() -> None:
 def test_simulated_rides_joints_and_first_mode() -> None:
     """Joints at known heights found within 0.5 m; the first mode of the car within 3 %."""
     sim_car = pytest.importorskip('hsehv_sim.car')
-    from hsehv_sim.frequencies import coupled_frequencies  # noqa: PLC0415
-    from hsehv_sim.motion import JerkLimitedTrip  # noqa: PLC0415
-    from hsehv_sim.rail import GuideRailProfile  # noqa: PLC0415
-    from hsehv_sim.ride import simulate_ride  # noqa: PLC0415
+    from hsehv_sim.frequencies import coupled_frequencies
+    from hsehv_sim.motion import JerkLimitedTrip
+    from hsehv_sim.rail import GuideRailProfile
+    from hsehv_sim.ride import simulate_ride
 
     car = sim_car.KLK2
     travel = 300.0
@@ -420,9 +420,9 @@ def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
     events lie at a crossing of a large joint step, none on x (sensor noise only), every joint found,
     events ranked by severity with their signal-to-noise ratio and the runs that agree."""
     sim_car = pytest.importorskip('hsehv_sim.car')
-    from hsehv_sim.motion import JerkLimitedTrip  # noqa: PLC0415
-    from hsehv_sim.rail import GuideRailProfile  # noqa: PLC0415
-    from hsehv_sim.ride import simulate_ride  # noqa: PLC0415
+    from hsehv_sim.motion import JerkLimitedTrip
+    from hsehv_sim.rail import GuideRailProfile
+    from hsehv_sim.ride import simulate_ride
 
     car = sim_car.KLK2
     travel = 300.0

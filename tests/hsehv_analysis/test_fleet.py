@@ -411,7 +411,7 @@ def test_worker_killed_mid_file_loses_nothing(cluster, tmp_path):
         try:
             result['out'] = run_fleet([root], table, client=cluster.client, progress=False,
                                       task=functools.partial(helper.stall_first, marker, 'stall.txt'))
-        except BaseException as exc:  # noqa: BLE001 - reported below
+        except BaseException as exc:  # reported below
             result['exc'] = exc
 
     th = threading.Thread(target=go)

@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (2 if any input was bad, one line on stderr per file)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ['fleet']:
-        from hsehv_analysis.fleet import main as fleet_main  # noqa: PLC0415
+        from hsehv_analysis.fleet import main as fleet_main
 
         return fleet_main(argv[1:])
     args = parser().parse_args(argv)

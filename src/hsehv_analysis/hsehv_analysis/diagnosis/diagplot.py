@@ -17,10 +17,10 @@ AXIS_WEIGHTING_NAME = {'x': 'Wd', 'y': 'Wd', 'z': 'Wk'}
 
 
 def _plt():
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     return plt
 

@@ -75,7 +75,7 @@ def file_metadata(path: str) -> dict[str, Any]:
         try:
             text = (p / 'metadata.yaml').read_text(encoding='utf-8')
             info = yaml.safe_load(text)['rosbag2_bagfile_information']
-        except Exception:  # noqa: BLE001 - the analysis reports an unreadable bag itself
+        except Exception:  # the analysis reports an unreadable bag itself
             return out
         if not isinstance(info, dict):
             return out

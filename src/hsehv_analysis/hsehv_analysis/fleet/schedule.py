@@ -163,7 +163,7 @@ def check_workers(client: Any, sample: Sequence[str]) -> list[str]:
     """
     try:
         info = client.run(worker_check, list(sample))
-    except Exception as err:  # noqa: BLE001 - an import error on a worker comes back as anything
+    except Exception as err:  # an import error on a worker comes back as anything
         msg = (f'the workers cannot run hsehv_analysis ({type(err).__name__}: '
                f'{str(err).splitlines()[0] if str(err) else ""}); install it on every worker (docs/fleet.md)')
         raise RuntimeError(msg) from None

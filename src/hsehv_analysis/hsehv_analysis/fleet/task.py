@@ -144,7 +144,7 @@ def analyse_file(path: str, options: FleetOptions | None = None) -> dict[str, An
                 run.traces = None
                 rows.append(row)
         out['rows'] = rows
-    except Exception as err:  # noqa: BLE001 - every file gets its result or its one-line error
+    except Exception as err:  # every file gets its result or its one-line error
         out['error'] = one_line(err, path)
         out['rows'] = []
     out['seconds'] = time.perf_counter() - t0

@@ -185,10 +185,10 @@ def check_output_dir(directory: Path | str) -> Path:
 
 def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[Path]:
     """Write the report figure of one run as PNG and PDF; return the paths (needs traces)."""
-    import matplotlib  # noqa: PLC0415
+    import matplotlib
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     tr = run.traces
     if tr is None:

@@ -66,11 +66,11 @@ def bag_streams(path: Path, options: SourceOptions) -> list[Stream]:
     try:
         conns = [c for c in reader.connections if c.msgtype in ACCEL_TYPES]
         if options.topic:
-            probe._select(reader)  # noqa: SLF001 - raises TopicNotFoundError with the topic list
+            probe._select(reader)  # raises TopicNotFoundError with the topic list
             want = '/' + options.topic.lstrip('/')
             conns = [c for c in conns if '/' + c.topic.lstrip('/') == want]
         if not conns:
-            probe._select(reader)  # noqa: SLF001 - raises with the list of topics found
+            probe._select(reader)  # raises with the list of topics found
             msg = f'{path}: no acceleration topic'
             raise TopicNotFoundError(msg)
         topics: dict[str, Any] = {}
@@ -103,7 +103,7 @@ def _first_frame(bag: OpenBag, conn: Any) -> str:
             return ''
         for _, _, raw in bag.reader.messages(connections=[conn]):
             return str(deserialize(raw, conn.msgtype).header.frame_id)
-    except Exception:  # noqa: BLE001 - a corrupt first message: the reader reports it later
+    except Exception:  # a corrupt first message: the reader reports it later
         return ''
     return ''
 
