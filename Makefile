@@ -10,14 +10,14 @@ demo: setup
 	@bash scripts/demo.sh
 
 test: setup
-	@. scripts/env.sh && ruff check .
+	@. scripts/env.sh && ruff check . && ruff format --check .
 	@bash scripts/test.sh -q
 
 check: setup
 	@bash scripts/test.sh -q -m 'not ros and not slow'
 
 lint:
-	@. scripts/env.sh && ruff check .
+	@. scripts/env.sh && ruff check . && ruff format --check .
 
 docs:
 	@. scripts/env.sh && python scripts/gen_interfaces.py \

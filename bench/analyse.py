@@ -112,8 +112,18 @@ def child(mode: str, bag: str) -> None:
             runs += 1
     dt, cpu = time.perf_counter() - t, time.process_time() - c
     peak = _peak_rss_mb()
-    print(json.dumps({'time': dt, 'cpu': cpu, 'runs': runs, 'messages': count, 'base_rss_mb': base,
-                      'peak_rss_mb': peak}))
+    print(
+        json.dumps(
+            {
+                'time': dt,
+                'cpu': cpu,
+                'runs': runs,
+                'messages': count,
+                'base_rss_mb': base,
+                'peak_rss_mb': peak,
+            }
+        )
+    )
 
 
 def run_child(mode: str, bag: Path) -> dict:

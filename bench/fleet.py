@@ -42,7 +42,8 @@ for _p in ('hsehv_core', 'hsehv_analysis', 'hsehv_sim', 'hsehv_opt'):
 # Worker processes of the LocalCluster import the packages from the same sources.
 os.environ['PYTHONPATH'] = os.pathsep.join(
     [str(ROOT / 'src' / p) for p in ('hsehv_analysis', 'hsehv_sim', 'hsehv_opt')]
-    + ([os.environ['PYTHONPATH']] if os.environ.get('PYTHONPATH') else []))
+    + ([os.environ['PYTHONPATH']] if os.environ.get('PYTHONPATH') else [])
+)
 
 
 def _write(job: tuple[str, int]) -> int:
@@ -53,8 +54,16 @@ def _write(job: tuple[str, int]) -> int:
     path, i = job
     fs = 256.0 if i % 4 < 2 else 512.0
     v = 2.5 if i % 2 else -2.5
-    rec = trip(fs=fs, v=v, cruise=15.0, pre=5.0, post=3.0, y_amp=0.02 + 0.0001 * (i % 97), seed=i,
-               sound=not path.endswith('bag')).recording
+    rec = trip(
+        fs=fs,
+        v=v,
+        cruise=15.0,
+        pre=5.0,
+        post=3.0,
+        y_amp=0.02 + 0.0001 * (i % 97),
+        seed=i,
+        sound=not path.endswith('bag'),
+    ).recording
     if path.endswith('.txt'):
         write_evimp1(path, rec)
     else:
@@ -104,12 +113,17 @@ def bench_fleet(root: Path, tmp: Path, client: object) -> dict[str, object]:
         done = list(pool.map(analyse_file, paths, chunksize=1))
         wall_pool = time.perf_counter() - t0
     assert all(r['error'] is None for r in done)
-    same = [{k: v for k, v in r.items() if k != 'analysis_s'} for r in rows1] == \
-        [{k: v for k, v in r.items() if k != 'analysis_s'} for r in read_table(tmp / 'two.parquet')]
+    same = [{k: v for k, v in r.items() if k != 'analysis_s'} for r in rows1] == [
+        {k: v for k, v in r.items() if k != 'analysis_s'} for r in read_table(tmp / 'two.parquet')
+    ]
     return {
-        'files': n, 'runs': s1.runs, 'failed': s1.failed + s2.failed,
-        'wall_one_process_s': round(wall1, 3), 'wall_2_workers_s': round(wall2, 3),
-        'files_per_second': round(n / wall1, 2), 'files_per_second_2_workers': round(n / wall2, 2),
+        'files': n,
+        'runs': s1.runs,
+        'failed': s1.failed + s2.failed,
+        'wall_one_process_s': round(wall1, 3),
+        'wall_2_workers_s': round(wall2, 3),
+        'files_per_second': round(n / wall1, 2),
+        'files_per_second_2_workers': round(n / wall2, 2),
         'speedup_2_workers': round(wall1 / wall2, 3),
         'speedup_2_processes_without_dask': round(wall1 / wall_pool, 3),
         'dask_efficiency': round(wall_pool / wall2, 3),
@@ -129,8 +143,12 @@ def bench_sweep(n_designs: int, client: object) -> dict[str, object]:
     from hsehv_opt.studies.sweep import evaluate, grid_designs, parse_ranges
 
     side = round(n_designs ** (1 / 3))
-    x = grid_designs(parse_ranges([f'k=2e5:5e5:{side}', f'c=500:5000:{side}',
-                                   f'L=6.4:6.7:{round(n_designs / side / side)}'], counts=True))
+    x = grid_designs(
+        parse_ranges(
+            [f'k=2e5:5e5:{side}', f'c=500:5000:{side}', f'L=6.4:6.7:{round(n_designs / side / side)}'],
+            counts=True,
+        )
+    )
     cfg = OptimiserConfig()
     space, sim = cfg.space(), cfg.simulation()
     load = np.zeros(len(x))
@@ -142,7 +160,9 @@ def bench_sweep(n_designs: int, client: object) -> dict[str, object]:
     local = evaluate(space, cfg.objective, sim, x[:part], load[:part])
     wall_local = time.perf_counter() - t0
     return {
-        'designs': len(x), 'objective': cfg.objective, 'wall_cluster_s': round(wall, 3),
+        'designs': len(x),
+        'objective': cfg.objective,
+        'wall_cluster_s': round(wall, 3),
         'designs_per_second_cluster': round(len(x) / wall, 1),
         'designs_per_second_local': round(part / wall_local, 1),
         'sweep_speedup_2_workers': round((len(x) / wall) / (part / wall_local), 3),
@@ -160,8 +180,10 @@ def main() -> int:
     n_designs = args.designs or (100_000 if args.quick else 1_000_000)
     from hsehv_core.cluster import dask_client
 
-    out: dict[str, object] = {'cores': len(os.sched_getaffinity(0)),
-                              'load_before': round(os.getloadavg()[0], 2)}
+    out: dict[str, object] = {
+        'cores': len(os.sched_getaffinity(0)),
+        'load_before': round(os.getloadavg()[0], 2),
+    }
     with tempfile.TemporaryDirectory(prefix='hsehv-fleet-bench-') as d:
         tmp = Path(d)
         root = tmp / 'fleet'

@@ -101,9 +101,13 @@ def main() -> int:
     out['direct_reference_evaluations'] = ref[2]
     out['direct_hv_ratio'] = direct.hv_ratio
     out['direct_true_evaluations'] = direct.true_evaluations
-    out['direct_chosen'] = {'k_n_m': direct.chosen_x[0], 'c_n_s_m': direct.chosen_x[1],
-                            'L_m': direct.chosen_x[2], 'd1': direct.chosen_F[0],
-                            'd2': direct.chosen_F[1]}
+    out['direct_chosen'] = {
+        'k_n_m': direct.chosen_x[0],
+        'c_n_s_m': direct.chosen_x[1],
+        'L_m': direct.chosen_x[2],
+        'd1': direct.chosen_F[0],
+        'd2': direct.chosen_F[1],
+    }
     out['surrogate_vs_direct'] = surrogate_vs_direct(res, direct)
 
     seeds = range(1, 1 + (args.seeds or (2 if args.quick else 10)))
@@ -112,16 +116,32 @@ def main() -> int:
     problem = DesignProblem(cfg.space(), res.surrogate.predict)
     rows = []
     base = GASettings(generations=gens)
-    for name, engine in (('nsga2', 'arrays'), ('nsga2', 'pymoo'), ('spea2', 'pymoo'),
-                         ('smsemoa', 'pymoo'), ('moead', 'pymoo')):
+    for name, engine in (
+        ('nsga2', 'arrays'),
+        ('nsga2', 'pymoo'),
+        ('spea2', 'pymoo'),
+        ('smsemoa', 'pymoo'),
+        ('moead', 'pymoo'),
+    ):
         log(f'  {name} ({engine})')
-        (row,) = compare_algorithms(problem, res.reference_front, res.reference_point, [name],
-                                    seeds, dataclasses.replace(base, engine=engine))
+        (row,) = compare_algorithms(
+            problem,
+            res.reference_front,
+            res.reference_point,
+            [name],
+            seeds,
+            dataclasses.replace(base, engine=engine),
+        )
         r = dataclasses.asdict(row)
         r['engine'] = engine
         rows.append(r)
-    out['table5'] = {'seeds': len(seeds), 'generations': gens, 'population': 100,
-                     'reference_point': res.reference_point, 'rows': rows}
+    out['table5'] = {
+        'seeds': len(seeds),
+        'generations': gens,
+        'population': 100,
+        'reference_point': res.reference_point,
+        'rows': rows,
+    }
     print(json.dumps(clean(out), indent=1))
     return 0
 

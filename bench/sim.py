@@ -68,9 +68,13 @@ def bench_pim(repeat: int) -> dict:
     t_pim, resp = best_of(lambda: sine_response(KLK2), repeat)
     t_ivp, ivp = best_of(lambda: solve_ivp_acceleration(1e-10, 1e-13), repeat)
     scale = np.abs(ref).max()
-    return {'pim_seconds': t_pim, 'solve_ivp_seconds': t_ivp, 'pim_speedup_vs_solve_ivp': t_ivp / t_pim,
-            'pim_max_rel_error': float(np.abs(resp.acceleration[:, 0] - ref).max() / scale),
-            'solve_ivp_max_rel_error': float(np.abs(ivp - ref).max() / scale)}
+    return {
+        'pim_seconds': t_pim,
+        'solve_ivp_seconds': t_ivp,
+        'pim_speedup_vs_solve_ivp': t_ivp / t_pim,
+        'pim_max_rel_error': float(np.abs(resp.acceleration[:, 0] - ref).max() / scale),
+        'solve_ivp_max_rel_error': float(np.abs(ivp - ref).max() / scale),
+    }
 
 
 def bench_batch(n: int) -> dict:
@@ -110,20 +114,43 @@ print(count[0], flush=True)
 
 
 def bench_nodes(sim_seconds: float) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '97'),
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_LOG_DIR=str(REPO / 'log' / 'ros-bench'))
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=os.environ.get('ROS_DOMAIN_ID', '97'),
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        ROS_LOG_DIR=str(REPO / 'log' / 'ros-bench'),
+    )
     lib = REPO / 'install' / 'hsehv_sim' / 'lib' / 'hsehv_sim'
     n = int(round(sim_seconds / 1e-3)) + 1
     timeout = sim_seconds * 1.5 + 30  # a Python subscriber may lag behind a 10 kHz stream
-    sim = subprocess.Popen([str(lib / 'simulator')], env=env, stdout=subprocess.PIPE,
-                           stderr=subprocess.STDOUT, text=True)
-    counter = subprocess.Popen([sys.executable, '-c', NODE_SCRIPT, str(n), str(REPO / 'src' / 'hsehv_sim'),
-                                str(timeout)], env=env, stdout=subprocess.PIPE, text=True)
+    sim = subprocess.Popen(
+        [str(lib / 'simulator')], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    counter = subprocess.Popen(
+        [sys.executable, '-c', NODE_SCRIPT, str(n), str(REPO / 'src' / 'hsehv_sim'), str(timeout)],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(2.0)
-    rail = subprocess.Popen([str(lib / 'rail_profile'), '--ros-args', '-p', 'time_scale:=10.0',
-                             '-p', 'motion.type:=constant', '-p', f'motion.duration:={sim_seconds}',
-                             '-p', 'wait_for:=[shoe_excitation=1]'],
-                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rail = subprocess.Popen(
+        [
+            str(lib / 'rail_profile'),
+            '--ros-args',
+            '-p',
+            'time_scale:=10.0',
+            '-p',
+            'motion.type:=constant',
+            '-p',
+            f'motion.duration:={sim_seconds}',
+            '-p',
+            'wait_for:=[shoe_excitation=1]',
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     t0 = time.monotonic()
     received = int(counter.communicate(timeout=timeout + 10)[0].strip() or 0)
     wall = time.monotonic() - t0
@@ -133,10 +160,15 @@ def bench_nodes(sim_seconds: float) -> dict:
     rail.communicate(timeout=20)
     done = re.findall(r'(\d+) samples so far, (\d+) missing, (\d+) out of order, (\d+) rejected', sim_out)
     samples, missing, ooo, rejected = (int(v) for v in done[-1]) if done else (0, n, 0, 0)
-    return {'node_sim_seconds': sim_seconds, 'node_time_scale': 10.0, 'node_expected_samples': n,
-            'node_samples_integrated': samples,
-            'node_samples_dropped': missing + ooo + rejected + (n - samples),
-            'node_imu_received_by_subscriber': received, 'node_wall_seconds': round(wall, 2)}
+    return {
+        'node_sim_seconds': sim_seconds,
+        'node_time_scale': 10.0,
+        'node_expected_samples': n,
+        'node_samples_integrated': samples,
+        'node_samples_dropped': missing + ooo + rejected + (n - samples),
+        'node_imu_received_by_subscriber': received,
+        'node_wall_seconds': round(wall, 2),
+    }
 
 
 def main() -> None:
@@ -150,8 +182,12 @@ def main() -> None:
     out.update(bench_steady(200000 if args.quick else 1000000))
     if not args.no_nodes:
         out.update(bench_nodes(10.0 if args.quick else 60.0))
-    out['targets'] = {'pim_speedup_vs_solve_ivp': '>= 50', 'batch_10k_seconds': '<= 2',
-                      'steady_designs_per_second': '>= 1e6', 'node_samples_dropped': '0'}
+    out['targets'] = {
+        'pim_speedup_vs_solve_ivp': '>= 50',
+        'batch_10k_seconds': '<= 2',
+        'steady_designs_per_second': '>= 1e6',
+        'node_samples_dropped': '0',
+    }
     print(json.dumps(out, indent=2))
 
 

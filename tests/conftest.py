@@ -68,8 +68,12 @@ def start_node(ros_env_for, tmp_path):
     started: list[NodeProcess] = []
 
     def start(package: str, executable: str, *args: str) -> NodeProcess:
-        node = NodeProcess(executable, [installed_executable(package, executable), *args], env=ros_env_for,
-                           log=tmp_path / f'{executable}-{len(started)}.log')
+        node = NodeProcess(
+            executable,
+            [installed_executable(package, executable), *args],
+            env=ros_env_for,
+            log=tmp_path / f'{executable}-{len(started)}.log',
+        )
         started.append(node)
         return node
 

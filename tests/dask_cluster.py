@@ -59,14 +59,41 @@ class DaskCluster:
 
     def _start_all(self, n: int) -> None:
         self.file = self.tmp / 'scheduler.json'
-        self._start('scheduler', [str(DASK), 'scheduler', '--host', '127.0.0.1', '--port', '0',
-                                  '--no-dashboard', '--scheduler-file', str(self.file)])
+        self._start(
+            'scheduler',
+            [
+                str(DASK),
+                'scheduler',
+                '--host',
+                '127.0.0.1',
+                '--port',
+                '0',
+                '--no-dashboard',
+                '--scheduler-file',
+                str(self.file),
+            ],
+        )
         wait_for(lambda: self.file.is_file() and self.file.stat().st_size > 0, 60, 'the scheduler file')
         self.address = json.loads(self.file.read_text())['address']
         for i in range(n):
-            self._start(f'worker{i}', [str(DASK), 'worker', '--scheduler-file', str(self.file),
-                                       '--nthreads', '1', '--nworkers', '1', '--host', '127.0.0.1',
-                                       '--no-dashboard', '--name', f'w{i}'])
+            self._start(
+                f'worker{i}',
+                [
+                    str(DASK),
+                    'worker',
+                    '--scheduler-file',
+                    str(self.file),
+                    '--nthreads',
+                    '1',
+                    '--nworkers',
+                    '1',
+                    '--host',
+                    '127.0.0.1',
+                    '--no-dashboard',
+                    '--name',
+                    f'w{i}',
+                ],
+            )
         from distributed import Client
 
         self.n = n
@@ -83,16 +110,20 @@ class DaskCluster:
                 status = self.client.run(_status, nanny=True)
             except Exception:  # a nanny in the middle of a restart
                 return False
-            return len(status) == self.n and all(v == 'running' for v in status.values()) and \
-                len(self.client.scheduler_info(n_workers=-1)['workers']) == self.n
+            return (
+                len(status) == self.n
+                and all(v == 'running' for v in status.values())
+                and len(self.client.scheduler_info(n_workers=-1)['workers']) == self.n
+            )
 
         wait_for(ready, timeout, 'the workers and their nannies')
 
     def _start(self, name: str, cmd: list[str]) -> None:
         log = (self.tmp / f'{name}.log').open('wb')
         self.logs.append(log)
-        self.procs.append(subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                           cwd=self.tmp))
+        self.procs.append(
+            subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT, cwd=self.tmp)
+        )
 
     def worker_pids(self) -> dict[str, int]:
         """Worker address -> pid of the worker process (the nanny's child)."""

@@ -23,15 +23,23 @@ PACKAGES_OF = {
 test also fails when a module imports a package it must not need)."""
 
 
-def run_module(module: str, *args: str, timeout: float = 900, inherit_env: bool = False
-               ) -> subprocess.CompletedProcess[str]:
+def run_module(
+    module: str, *args: str, timeout: float = 900, inherit_env: bool = False
+) -> subprocess.CompletedProcess[str]:
     """``python -m module args`` from the repository with the sources of ``PACKAGES_OF[module]`` and
     plots on Agg. ``inherit_env``: start from this process's environment (else only PATH)."""
     env = dict(os.environ) if inherit_env else {'PATH': '/usr/bin:/bin'}
     env['PYTHONPATH'] = os.pathsep.join(str(REPO / 'src' / p) for p in PACKAGES_OF[module])
     env['MPLBACKEND'] = 'Agg'
-    return subprocess.run([sys.executable, '-m', module, *args], capture_output=True, text=True,
-                          env=env, cwd=REPO, timeout=timeout, check=False)
+    return subprocess.run(
+        [sys.executable, '-m', module, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=REPO,
+        timeout=timeout,
+        check=False,
+    )
 
 
 @contextlib.contextmanager

@@ -33,7 +33,12 @@ def test_rail_profile_yaml_fits_the_klk2():
 def test_optimiser_yaml_is_the_klk2():
     p = _params('hsehv_opt', 'optimiser.yaml', 'optimiser')
     assert (p['mass'], p['inertia'], p['rated_load'], p['lower_shoe_distance'], p['speed']) == (
-        KLK2.m, KLK2.J, KLK2_RATED_LOAD, KLK2.l2, KLK2_RATED_SPEED)
+        KLK2.m,
+        KLK2.J,
+        KLK2_RATED_LOAD,
+        KLK2.l2,
+        KLK2_RATED_SPEED,
+    )
 
 
 @pytest.mark.parametrize('field', ['mass', 'inertia', 'rated_load', 'lower_shoe_distance', 'speed'])
@@ -75,8 +80,9 @@ def test_guide_controller_yaml_is_the_klk2_and_the_library_options():
     assert {name: p[name] for name in ('m', 'J', 'k', 'c', 'l1', 'l2', 'load')} == KLK2.as_dict()
     rail_map = RailMap(height=[0.0, 1.0], deviation=[[0.0] * 4] * 2)
     for name in CONTROLLERS:
-        defaults = type(make_controller(name, car=KLK2, dt=p['dt'], force_limit=p['force_limit'],
-                                        rail_map=rail_map)).defaults
+        defaults = type(
+            make_controller(name, car=KLK2, dt=p['dt'], force_limit=p['force_limit'], rail_map=rail_map)
+        ).defaults
         # every option of the library has its parameter, with the library's default
         assert {k: p.get(f'options.{k}') for k in defaults} == defaults, name
 
@@ -86,7 +92,13 @@ def test_simulator_yaml_actuator_and_sensors_are_the_library_defaults():
 
     p = _params('hsehv_sim', 'simulator.yaml', 'simulator')
     assert (p['force_limit'], p['actuator_delay'], p['actuator_bandwidth']) == (
-        actuator.DEFAULT_FORCE_LIMIT, actuator.DEFAULT_DELAY_S, actuator.DEFAULT_BANDWIDTH_HZ)
+        actuator.DEFAULT_FORCE_LIMIT,
+        actuator.DEFAULT_DELAY_S,
+        actuator.DEFAULT_BANDWIDTH_HZ,
+    )
     assert (p['sensor_ay_noise'], p['sensor_atheta_noise'], p['sensor_gap_noise']) == (
-        sensors.DEFAULT_AY_NOISE, sensors.DEFAULT_ATHETA_NOISE, sensors.DEFAULT_GAP_NOISE)
+        sensors.DEFAULT_AY_NOISE,
+        sensors.DEFAULT_ATHETA_NOISE,
+        sensors.DEFAULT_GAP_NOISE,
+    )
     assert p['active'] is False

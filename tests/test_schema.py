@@ -161,8 +161,19 @@ def test_control_evaluate_json() -> None:
 def test_control_tune_json() -> None:
     doc = valid(
         cli_json(
-            'hsehv_control', 'tune', '--controller', 'skyhook', '--speed', '5', '--travel', '20',
-            '--pop-size', '4', '--generations', '1', '--json',
+            'hsehv_control',
+            'tune',
+            '--controller',
+            'skyhook',
+            '--speed',
+            '5',
+            '--travel',
+            '20',
+            '--pop-size',
+            '4',
+            '--generations',
+            '1',
+            '--json',
         )
     )
     assert doc['schema'] == 'hsehv.control_tune/1' and doc['front']

@@ -196,8 +196,9 @@ def test_burst_of_100k_imu_is_exact_or_says_incomplete(start_node, rclpy_node, i
             same(live, min(refs, key=lambda r: abs(r.end_stamp - end)))
         else:  # lost samples leave gaps, and a gap of more than jump_time cuts the run: said, not hidden
             assert live.warnings
-            assert any('missing' in w or 'dropped' in w or 'time jump' in w or 'travel' in w
-                       for w in live.warnings), live.warnings
+            assert any(
+                'missing' in w or 'dropped' in w or 'time jump' in w or 'travel' in w for w in live.warnings
+            ), live.warnings
 
 
 def test_trip_at_1khz_while_a_large_bag_is_analysed(start_node, rclpy_node, imu_link, big_bag) -> None:

@@ -21,7 +21,7 @@ from hsehv_analysis.recordings.typestore import ACCEL, CARSTATE, IMU, make_messa
 from hsehv_analysis.repair import REPAIR_COMMAND, repair
 
 REPO = Path(__file__).resolve().parents[2]
-LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+LIB_PATH = f'{REPO / "src" / "hsehv_core"}:{REPO / "src" / "hsehv_analysis"}'
 """PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 REALDATA = (REPO / '..' / 'shared' / 'data' / 'realdata').resolve()
 

@@ -285,9 +285,14 @@ def test_journal_of_a_crashed_run_is_used(fleet_dir, tmp_path):
     lines = []
     for key in ('evimp_up', 'sqlite'):
         file_rows = [r for r in rows if r['file'] == str(p[key])]
-        lines.append(json.dumps({'file': str(p[key]),
-                                 'rows': [{k: fleet.table._jsonable(v) for k, v in r.items()}
-                                          for r in file_rows]}))
+        lines.append(
+            json.dumps(
+                {
+                    'file': str(p[key]),
+                    'rows': [{k: fleet.table._jsonable(v) for k, v in r.items()} for r in file_rows],
+                }
+            )
+        )
     cut = json.dumps({'file': str(p['csv']), 'rows': []})[:20]
     (tmp_path / 't.parquet.journal.jsonl').write_text('\n'.join(lines) + '\n' + cut)
     plan = plan_fleet([root], table)
@@ -363,8 +368,16 @@ def test_cli_in_process_exit_codes(fleet_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'files      3 found' in out and 'runs       3 (0 incomplete)' in out
     # A failed file in the table: exit 2, also when a re-run skips it.
-    args = [str(root), '--out', str(tmp_path / 'b.csv'), '--workers', '0', '--quiet',
-            '--report', str(tmp_path / 'r')]
+    args = [
+        str(root),
+        '--out',
+        str(tmp_path / 'b.csv'),
+        '--workers',
+        '0',
+        '--quiet',
+        '--report',
+        str(tmp_path / 'r'),
+    ]
     assert fleet.main(args) == 2
     out = capsys.readouterr().out
     assert 'failures   4 files' in out and (tmp_path / 'r' / 'report.md').is_file()
@@ -409,13 +422,19 @@ def test_worker_killed_mid_file_loses_nothing(cluster, tmp_path):
 
     def go() -> None:
         try:
-            result['out'] = run_fleet([root], table, client=cluster.client, progress=False,
-                                      task=functools.partial(helper.stall_first, marker, 'stall.txt'))
+            result['out'] = run_fleet(
+                [root],
+                table,
+                client=cluster.client,
+                progress=False,
+                task=functools.partial(helper.stall_first, marker, 'stall.txt'),
+            )
         except BaseException as exc:  # reported below
             result['exc'] = exc
 
     th = threading.Thread(target=go)
     th.start()
+
     def stalled() -> str | bool:
         assert th.is_alive(), result
         return marker.exists() and marker.read_text()
@@ -445,8 +464,9 @@ def test_file_that_kills_workers_is_failed_not_retried_forever(cluster, tmp_path
     write_evimp1(root / 'poison.txt', _trip(9))
     helper = _cluster_helper()
     task = functools.partial(helper.poison, 'poison.txt')
-    summary, rows = run_fleet([root], tmp_path / 't.parquet', client=cluster.client, progress=False,
-                              task=task)
+    summary, rows = run_fleet(
+        [root], tmp_path / 't.parquet', client=cluster.client, progress=False, task=task
+    )
     assert summary.analysed == 7 and summary.failed == 1 and summary.killed == 1
     bad = next(r for r in rows if r['file'].endswith('poison.txt'))
     assert bad['status'] == 'failed' and bad['error'].startswith('killed 2 workers')
@@ -467,15 +487,17 @@ def test_batches_of_files_a_poison_file_fails_alone(cluster, tmp_path):
         write_evimp1(root / f'r{i}.txt', _trip(i))
     write_evimp1(root / 'poison.txt', _trip(9))
     task = functools.partial(_cluster_helper().poison, 'poison.txt')
-    summary, rows = run_fleet([root], tmp_path / 't.parquet', client=cluster.client, progress=False,
-                              task=task, batch=3)
+    summary, rows = run_fleet(
+        [root], tmp_path / 't.parquet', client=cluster.client, progress=False, task=task, batch=3
+    )
     assert summary.analysed == 9 and summary.failed == 1 and summary.killed == 1
     bad = next(r for r in rows if r['file'].endswith('poison.txt'))
     assert bad['status'] == 'failed' and bad['error'].startswith('killed 2 workers')
     assert all(r['status'] == 'ok' for r in rows if r is not bad) and len(rows) == 9
     cluster.wait_ready()
-    _, single = run_fleet([root], tmp_path / 'one.parquet', client=cluster.client, progress=False,
-                          task=task, batch=1)
+    _, single = run_fleet(
+        [root], tmp_path / 'one.parquet', client=cluster.client, progress=False, task=task, batch=1
+    )
     cluster.wait_ready()
     assert _strip([r for r in rows if r is not bad]) == _strip(
         [r for r in single if not r['file'].endswith('poison.txt')]
@@ -485,8 +507,16 @@ def test_batches_of_files_a_poison_file_fails_alone(cluster, tmp_path):
 @pytest.mark.slow
 def test_cli_on_existing_scheduler_same_table(cluster, fleet_dir, tmp_path):
     root, _ = fleet_dir
-    r = _cli(str(root), '--out', str(tmp_path / 's.csv'), '--scheduler', cluster.address, '--quiet',
-             '--report', str(tmp_path / 'rep'))
+    r = _cli(
+        str(root),
+        '--out',
+        str(tmp_path / 's.csv'),
+        '--scheduler',
+        cluster.address,
+        '--quiet',
+        '--report',
+        str(tmp_path / 'rep'),
+    )
     assert r.returncode == 2, r.stderr
     assert 'files      10 found, 0 already done, 10 analysed' in r.stdout
     _, local = run_fleet([root], tmp_path / 'l.csv', progress=False)
@@ -500,8 +530,16 @@ def test_cli_on_existing_scheduler_same_table(cluster, fleet_dir, tmp_path):
 @pytest.mark.slow
 def test_cli_unreachable_scheduler_one_line(fleet_dir, tmp_path):
     root, _ = fleet_dir
-    r = _cli(str(root), '--out', str(tmp_path / 's.csv'), '--scheduler', 'tcp://127.0.0.1:9',
-             '--connect-timeout', '2', timeout=120)
+    r = _cli(
+        str(root),
+        '--out',
+        str(tmp_path / 's.csv'),
+        '--scheduler',
+        'tcp://127.0.0.1:9',
+        '--connect-timeout',
+        '2',
+        timeout=120,
+    )
     assert r.returncode == 2
     assert r.stderr.strip().splitlines()[-1].startswith('hsehv_analysis fleet: error: cannot connect')
     assert 'after 2 s' in r.stderr
@@ -524,10 +562,14 @@ def test_stream_without_run_is_a_row_of_its_own(fleet_dir, monkeypatch):
 
     _, p = fleet_dir
     real = fleet.analyse_one(str(p['evimp_up']), FleetOptions())
-    fake = FileResult(real.source, 'rosbag2', [
-        StreamResult('/car/imu', 'car', 'sensor_msgs/msg/Imu', real.runs),
-        StreamResult('/floor/imu', 'floor', 'sensor_msgs/msg/Imu', [], error='no run found (...)'),
-    ])
+    fake = FileResult(
+        real.source,
+        'rosbag2',
+        [
+            StreamResult('/car/imu', 'car', 'sensor_msgs/msg/Imu', real.runs),
+            StreamResult('/floor/imu', 'floor', 'sensor_msgs/msg/Imu', [], error='no run found (...)'),
+        ],
+    )
     monkeypatch.setattr(fleet.task, 'analyse_one', lambda path, options: fake)
     res = analyse_file(str(p['evimp_up']))
     assert [r['status'] for r in res['rows']] == ['ok', 'no_run']
@@ -574,8 +616,16 @@ def test_diagnose_with_the_real_module(fleet_dir, tmp_path):
     from hsehv_analysis.iso.analysis import AnalysisOptions
 
     _, p = fleet_dir
-    args = [str(p['evimp_up']), str(p['sqlite']), '--out', str(tmp_path / 'd.csv'), '--workers', '0',
-            '--quiet', '--diagnose']
+    args = [
+        str(p['evimp_up']),
+        str(p['sqlite']),
+        '--out',
+        str(tmp_path / 'd.csv'),
+        '--workers',
+        '0',
+        '--quiet',
+        '--diagnose',
+    ]
     assert fleet.main(args) == 0
     rows = read_table(tmp_path / 'd.csv')
     assert len(rows) == 2

@@ -16,7 +16,7 @@ from hsehv_analysis.recordings.synthetic import trip
 
 pytestmark = pytest.mark.slow  # the command line as a process (seconds each); make check skips them
 REPO = Path(__file__).resolve().parents[2]
-LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+LIB_PATH = f'{REPO / "src" / "hsehv_core"}:{REPO / "src" / "hsehv_analysis"}'
 """PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 REAL = (REPO / '..' / 'shared' / 'data' / 'realdata' / 'elevator').resolve()
 G0 = 9.80665

@@ -21,7 +21,7 @@ from hsehv_analysis.recordings.bagreader import BagSource
 from hsehv_analysis.repair import REPAIR_COMMAND
 
 REPO = Path(__file__).resolve().parents[2]
-LIB_PATH = f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_analysis'}"
+LIB_PATH = f'{REPO / "src" / "hsehv_core"}:{REPO / "src" / "hsehv_analysis"}'
 """PYTHONPATH of a library-only process: hsehv_analysis and what it needs."""
 
 pytestmark = [pytest.mark.ros]

@@ -34,7 +34,7 @@ def test_sine_gives_twice_weighted_amplitude(name: str, freq: float, fs: float) 
     amp = 0.08
     t = np.arange(int(40 * fs)) / fs
     w = apply_exact(amp * np.sin(2 * np.pi * freq * t + 0.2), fs, name)
-    res = peak_to_peak(w[int(10 * fs):int(30 * fs)], fs)
+    res = peak_to_peak(w[int(10 * fs) : int(30 * fs)], fs)
     expect = 2 * amp * abs(analog_response(freq, name))
     assert res.max_pkpk == pytest.approx(expect, rel=5e-3)
     assert res.a95 == pytest.approx(expect, rel=5e-3)
@@ -49,7 +49,7 @@ def test_burst_in_noise() -> None:
     env = np.where(np.abs(t - 15.5) < 0.75, np.cos(np.pi * (t - 15.5) / 1.5) ** 2, 0.0)
     x = 0.002 * rng.standard_normal(t.size) + env * 0.1 * np.sin(2 * np.pi * 4 * t)
     w = apply_exact(x, fs, 'Wd')
-    res = peak_to_peak(w[int(8 * fs):int(24 * fs)], fs)
+    res = peak_to_peak(w[int(8 * fs) : int(24 * fs)], fs)
     expect = 2 * 0.1 * abs(analog_response(4.0, 'Wd'))
     assert res.max_pkpk == pytest.approx(expect, rel=0.03)
     assert 15.0 <= 8 + res.max_time <= 16.0

@@ -51,7 +51,7 @@ def test_live_cascade_settles_to_exact_amplitude() -> None:
     x = 0.2 * np.sin(2 * np.pi * 2.0 * t)
     filt = Biquads.weighting('Wk', fs)
     y = np.concatenate([filt(c) for c in np.array_split(x, 37)])
-    tail = y[int(20 * fs):]
+    tail = y[int(20 * fs) :]
     assert np.sqrt(2) * np.std(tail) == pytest.approx(0.2 * abs(analog_response(2.0, 'Wk')), rel=5e-3)
 
 

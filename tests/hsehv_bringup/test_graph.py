@@ -23,8 +23,9 @@ while True:
 
 
 def _start(tmp_path: Path, handler: str, name: str = 'child') -> NodeProcess:
-    node = NodeProcess(name, [sys.executable, '-c', CHILD.format(handler=handler)], env={},
-                       log=tmp_path / f'{name}.log')
+    node = NodeProcess(
+        name, [sys.executable, '-c', CHILD.format(handler=handler)], env={}, log=tmp_path / f'{name}.log'
+    )
     end = time.monotonic() + 60.0
     while 'ready' not in node.output():  # the child has installed its handler
         assert node.running() and time.monotonic() < end, node.output()
@@ -47,8 +48,10 @@ def test_stop_kills_a_node_that_ignores_sigint(tmp_path):
 
 def test_graph_names_the_nodes_it_had_to_kill(tmp_path):
     graph = Graph(log_dir=tmp_path)
-    graph.nodes += [_start(tmp_path, 'signal.signal(signal.SIGINT, lambda *a: sys.exit(0))', 'polite'),
-                    _start(tmp_path, 'signal.signal(signal.SIGINT, signal.SIG_IGN)', 'stubborn')]
+    graph.nodes += [
+        _start(tmp_path, 'signal.signal(signal.SIGINT, lambda *a: sys.exit(0))', 'polite'),
+        _start(tmp_path, 'signal.signal(signal.SIGINT, signal.SIG_IGN)', 'stubborn'),
+    ]
     assert graph.stop_all(timeout=0.5) == [f'stubborn (exit {-signal.SIGKILL})']
     assert not any(n.running() for n in graph.nodes)
 

@@ -75,14 +75,27 @@ def test_plan_controller_starts_the_guide_controller_and_sets_the_simulator_acti
     car.write_text('simulator:\n  ros__parameters:\n    m: 2000.0\n    J: 9000\n    l1: 3.0\n    l2: 3.5\n')
     nodes = plan({'controller': 'lqr', 'record': 'true', 'car': str(car)}, default_car=DEFAULT_CAR)
     assert [n.executable for n in nodes] == [
-        'simulator', 'guide_controller', 'analyser', 'recorder', 'optimiser', 'rail_profile'
+        'simulator',
+        'guide_controller',
+        'analyser',
+        'recorder',
+        'optimiser',
+        'rail_profile',
     ]
     nodes = by_exe(nodes)
     assert nodes['simulator'].parameters == [str(car), {'active': True}]
     ctl = nodes['guide_controller']
     assert ctl.package == 'hsehv_control'
-    assert merged(ctl) == {'controller': 'lqr', 'm': 2000.0, 'J': 9000.0, 'k': 100000.0, 'c': 1000.0,
-                           'l1': 3.0, 'l2': 3.5, 'load': 0.0}
+    assert merged(ctl) == {
+        'controller': 'lqr',
+        'm': 2000.0,
+        'J': 9000.0,
+        'k': 100000.0,
+        'c': 1000.0,
+        'l1': 3.0,
+        'l2': 3.5,
+        'load': 0.0,
+    }
     assert merged(nodes['analyser'])['guide_state_topic'] == 'car/state'
     assert merged(nodes['recorder'])['topics'] == ['car/imu', 'car/state', 'guide/sensors', 'guide/force']
     rail = merged(nodes['rail_profile'])
@@ -173,8 +186,15 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     states: list = []
     rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
     rclpy_node.create_subscription(CarState, '/car/state', states.append, STREAM_QOS)
-    args = {'time_scale': '20', 'travel': '10', 'speed': '2', 'controller': 'lqr', 'record': 'true',
-            'bag': str(tmp_path / 'bag'), 'wait_timeout': '120'}
+    args = {
+        'time_scale': '20',
+        'travel': '10',
+        'speed': '2',
+        'controller': 'lqr',
+        'record': 'true',
+        'bag': str(tmp_path / 'bag'),
+        'wait_timeout': '120',
+    }
     nodes = by_exe(plan(args, default_car=DEFAULT_CAR))
     with Graph(log_dir=tmp_path / 'logs', env=ros_env_for) as graph:
         for exe in ('simulator', 'guide_controller', 'analyser', 'recorder', 'rail_profile'):

@@ -51,8 +51,11 @@ def test_before_and_after_traces_share_one_acceleration_scale():
             boundary_times=[2.0, 8.0, 12.0, 18.0],
             y=SimpleNamespace(max_peak_to_peak=2 * amplitude, a95_peak_to_peak=1.5 * amplitude),
         )
-        return {'name': name, 'state': {'trip_time': t, 'floor_acceleration': amplitude * np.sin(7 * t)},
-                'bag_result': rq}
+        return {
+            'name': name,
+            'state': {'trip_time': t, 'floor_acceleration': amplitude * np.sin(7 * t)},
+            'bag_result': rq,
+        }
 
     fig = before_after_figure(trip('before', 0.2), trip('after', 0.02))
     try:

@@ -86,8 +86,12 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     t = ride['table']
     assert t['after']['y_max_pkpk_mg'] < t['before']['y_max_pkpk_mg']
     assert t['after_realigned']['y_max_pkpk_mg'] < t['after']['y_max_pkpk_mg']
-    for fig in ('ride_vibration_height.png', 'ride_pareto_front.png', 'ride_rail_psd.png',
-                'ride_before_height.png'):
+    for fig in (
+        'ride_vibration_height.png',
+        'ride_pareto_front.png',
+        'ride_rail_psd.png',
+        'ride_before_height.png',
+    ):
         assert (out / 'figures' / fig).stat().st_size > 10_000
     assert 'A realistic case' in report
     for bag in ride['bags']:
@@ -109,8 +113,19 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
         assert (out / bag / 'metadata.yaml').is_file()
     # the graph can run again right away in the same place
     again = subprocess.run(
-        [str(study), '--out', str(out), '--generations', '10', '--time-scale', '3', '--travel', '70',
-         '--no-ride', '--no-active'],
+        [
+            str(study),
+            '--out',
+            str(out),
+            '--generations',
+            '10',
+            '--time-scale',
+            '3',
+            '--travel',
+            '70',
+            '--no-ride',
+            '--no-active',
+        ],
         env=env,
         capture_output=True,
         text=True,

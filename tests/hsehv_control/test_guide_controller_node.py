@@ -102,9 +102,11 @@ def test_lockstep_one_answer_per_sample_same_sequence_new_run_at_zero(start_node
         'hsehv_analysis', 'recorder', *ros_args('topics:=[guide/sensors, guide/force]', f'output:={bag}')
     )
     assert rclpy_node.spin_until(
-        lambda: pub.get_subscription_count() >= 2
-        and sub.get_publisher_count() >= 1
-        and rclpy_node.count_subscribers('/guide/force') >= 2,
+        lambda: (
+            pub.get_subscription_count() >= 2
+            and sub.get_publisher_count() >= 1
+            and rclpy_node.count_subscribers('/guide/force') >= 2
+        ),
         60.0,
     ), ctl.output() + rec.output()
     rng = np.random.default_rng(1)

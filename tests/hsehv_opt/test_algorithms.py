@@ -14,18 +14,29 @@ def problem(table2_surrogate, space):
 
 def test_settings_defaults_are_the_papers():
     s = GASettings()
-    assert (s.algorithm, s.population, s.generations, s.crossover, s.mutation) == \
-        ('nsga2', 100, 500, 0.8, 0.2)
+    assert (s.algorithm, s.population, s.generations, s.crossover, s.mutation) == (
+        'nsga2',
+        100,
+        500,
+        0.8,
+        0.2,
+    )
     alg = make_algorithm(s, 2)
     assert alg.pop_size == 100
 
 
-@pytest.mark.parametrize('changes, reason', [
-    ({'algorithm': 'ga'}, 'unknown algorithm'), ({'population': 3}, 'population'),
-    ({'population': 1}, 'population'), ({'generations': 0}, 'generations'),
-    ({'crossover': 1.5}, 'crossover'), ({'mutation': float('nan')}, 'mutation'),
-    ({'seed': -1}, 'seed'),
-])
+@pytest.mark.parametrize(
+    'changes, reason',
+    [
+        ({'algorithm': 'ga'}, 'unknown algorithm'),
+        ({'population': 3}, 'population'),
+        ({'population': 1}, 'population'),
+        ({'generations': 0}, 'generations'),
+        ({'crossover': 1.5}, 'crossover'),
+        ({'mutation': float('nan')}, 'mutation'),
+        ({'seed': -1}, 'seed'),
+    ],
+)
 def test_invalid_settings(changes, reason):
     with pytest.raises(InvalidInputError, match=reason):
         GASettings(**changes)
@@ -42,8 +53,11 @@ def test_seeded_runs_are_identical(problem):
 
 @pytest.mark.parametrize('name', ALGORITHMS)
 def test_every_algorithm_finds_the_front(problem, name, space):
-    penalised = (DesignProblem(space, problem.d1_fn, penalty=100.0, objective_scale=[0.08, 2.1])
-                 if name == 'moead' else problem)
+    penalised = (
+        DesignProblem(space, problem.d1_fn, penalty=100.0, objective_scale=[0.08, 2.1])
+        if name == 'moead'
+        else problem
+    )
     res = run_moga(penalised, GASettings(algorithm=name, generations=40, population=24, seed=2))
     assert len(res.F) >= 5
     assert res.F[:, 0].min() == pytest.approx(0.1549, abs=0.01)
@@ -53,8 +67,12 @@ def test_every_algorithm_finds_the_front(problem, name, space):
 def test_progress_and_hypervolume_grow(problem):
     ref = np.array([0.6, -3.4])
     seen = []
-    res = run_moga(problem, GASettings(generations=30, population=20),
-                   hypervolume=lambda F: hypervolume(F, ref), progress=seen.append)
+    res = run_moga(
+        problem,
+        GASettings(generations=30, population=20),
+        hypervolume=lambda F: hypervolume(F, ref),
+        progress=seen.append,
+    )
     assert [p.generation for p in seen] == list(range(1, 31))
     assert seen[-1].evaluations == 600
     hv = [p.hypervolume for p in seen]
@@ -84,8 +102,9 @@ def test_three_objectives(table2_surrogate, space):
 def test_array_engine_matches_pymoo_quality(problem, space):
     from hsehv_opt.indicators import dense_reference_front, generational_distance
 
-    _, Fr = dense_reference_front(problem.objectives, problem.constraints, space, (201, 21, 11),
-                                  densify_rounds=1)
+    _, Fr = dense_reference_front(
+        problem.objectives, problem.constraints, space, (201, 21, 11), densify_rounds=1
+    )
     ref = reference_point(Fr)
     hr = hypervolume(Fr, ref)
     out = {}

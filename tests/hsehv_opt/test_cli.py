@@ -55,7 +55,8 @@ def test_argparse_errors_exit_2():
         cwd=ROOT,
         env={
             'PYTHONPATH': ':'.join(
-                f'{ROOT}/src/{p}' for p in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis')),
+                f'{ROOT}/src/{p}' for p in ('hsehv_core', 'hsehv_opt', 'hsehv_sim', 'hsehv_analysis')
+            ),
             'PATH': '/usr/bin:/bin',
         },
     )

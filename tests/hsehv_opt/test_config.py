@@ -22,13 +22,16 @@ def test_plain_mapping_and_ros_file(tmp_path: Path):
     assert load_config(q).generations == 7
 
 
-@pytest.mark.parametrize('text, reason', [
-    ('bogus: 1\n', 'unknown configuration key'),
-    ('population: 2.5\n', 'population'),
-    ('use_d3: 3\n', 'use_d3'),
-    ('[1, 2]\n', 'mapping'),
-    ('a: [\n', 'YAML'),
-])
+@pytest.mark.parametrize(
+    'text, reason',
+    [
+        ('bogus: 1\n', 'unknown configuration key'),
+        ('population: 2.5\n', 'population'),
+        ('use_d3: 3\n', 'use_d3'),
+        ('[1, 2]\n', 'mapping'),
+        ('a: [\n', 'YAML'),
+    ],
+)
 def test_bad_files(tmp_path: Path, text, reason):
     p = tmp_path / 'bad.yaml'
     p.write_text(text)
@@ -38,16 +41,19 @@ def test_bad_files(tmp_path: Path, text, reason):
         load_config(tmp_path / 'missing.yaml')
 
 
-@pytest.mark.parametrize('changes, exc, reason', [
-    ({'lower': (5e5, 500, 6.4), 'upper': (2e5, 5000, 6.7)}, InvalidDesignSpaceError, 'reversed'),
-    ({'objective': 'rms'}, InvalidInputError, 'objective'),
-    ({'surrogate': 'kriging'}, InvalidInputError, 'surrogate'),
-    ({'weight': 1.0}, InvalidInputError, 'lambda'),
-    ({'population': 3}, InvalidInputError, 'population'),
-    ({'train_samples': 5}, InvalidInputError, 'train_samples'),
-    ({'speed': float('inf')}, InvalidInputError, 'finite'),
-    ({'r2_threshold': 1.5}, InvalidInputError, 'r2_threshold'),
-])
+@pytest.mark.parametrize(
+    'changes, exc, reason',
+    [
+        ({'lower': (5e5, 500, 6.4), 'upper': (2e5, 5000, 6.7)}, InvalidDesignSpaceError, 'reversed'),
+        ({'objective': 'rms'}, InvalidInputError, 'objective'),
+        ({'surrogate': 'kriging'}, InvalidInputError, 'surrogate'),
+        ({'weight': 1.0}, InvalidInputError, 'lambda'),
+        ({'population': 3}, InvalidInputError, 'population'),
+        ({'train_samples': 5}, InvalidInputError, 'train_samples'),
+        ({'speed': float('inf')}, InvalidInputError, 'finite'),
+        ({'r2_threshold': 1.5}, InvalidInputError, 'r2_threshold'),
+    ],
+)
 def test_invalid_configurations_cannot_be_built(changes, exc, reason):
     with pytest.raises(exc, match=reason):
         from_mapping(changes)  # construction validates

@@ -36,7 +36,8 @@ def test_gd_and_spacing():
     assert generational_distance(ref[::10], ref) == 0.0
     shifted = ref[::10] + [0.0, 0.1]
     assert generational_distance(shifted, ref) == pytest.approx(
-        generational_distance_pymoo(shifted, ref), rel=0.3)
+        generational_distance_pymoo(shifted, ref), rel=0.3
+    )
     assert generational_distance(shifted, ref) > 0.05
     assert spacing(ref[::10]) == pytest.approx(0.0, abs=1e-12)
     assert spacing(np.array([[0, 1], [0.1, 0.9], [1, 0]])) > 0.1

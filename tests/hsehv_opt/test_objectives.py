@@ -24,8 +24,9 @@ def test_decoupled_matches_simulator_and_coupled_option():
         ref = decoupled_frequencies(x[:, 0], x[:, 2] - 3.7, 3.7, m=KLK2.m, J=KLK2.J, load=load)
         np.testing.assert_allclose(ours, ref)
         cpl = natural_frequencies(x, sp, load=load, coupled=True)
-        np.testing.assert_allclose(cpl, coupled_frequencies(x[:, 0], x[:, 2] - 3.7, 3.7,
-                                                            m=KLK2.m, J=KLK2.J, load=load))
+        np.testing.assert_allclose(
+            cpl, coupled_frequencies(x[:, 0], x[:, 2] - 3.7, 3.7, m=KLK2.m, J=KLK2.J, load=load)
+        )
     f1, f2 = natural_frequencies(np.array([[1e5, 1000.0, 6.5]]), sp, coupled=True)
     assert f1[0] == pytest.approx(2.523, abs=1e-3) and f2[0] == pytest.approx(3.704, abs=1e-3)
 
@@ -34,8 +35,9 @@ def test_constraints_sign():
     sp = DesignSpace((5e4, 500, 6.4), (5e5, 5000, 6.7))
     # f1 at full load (3135 kg) crosses 2 Hz at k = (4 pi)^2 * 3135 / 4 ~ 1.2376e5 N/m.
     k_star = (4 * np.pi) ** 2 * 3135.0 / 4.0
-    g = frequency_constraints(np.array([[k_star * 0.99, 1000, 6.5], [k_star * 1.01, 1000, 6.5]]),
-                              sp, threshold=2.0)
+    g = frequency_constraints(
+        np.array([[k_star * 0.99, 1000, 6.5], [k_star * 1.01, 1000, 6.5]]), sp, threshold=2.0
+    )
     assert g[0, 0] > 0 > g[1, 0]
     assert np.all(g[:, 1] < 0)
     g3 = frequency_constraints(np.array([[k_star * 1.01, 1000, 6.5]]), sp, threshold=3.0)
@@ -58,6 +60,7 @@ def test_true_model_batch_and_trends(space):
     assert m.evaluations == 4 and np.all(d1 > 0)
     assert d1[1] < d1[0]  # damping helps (Fig 7b)
     from hsehv_sim.sine import peak_to_peak_sine
+
     np.testing.assert_allclose(d1[0], peak_to_peak_sine(3e5, 1000.0, 2.85, 3.7))
     st = TrueModel(space, 'steady_pp').d1(x)
     assert np.all(st > 0) and np.all(np.isfinite(st))
@@ -80,8 +83,17 @@ def test_iso_workflow_runs():
     from hsehv_opt.config import OptimiserConfig
     from hsehv_opt.workflow import run
 
-    res = run(OptimiserConfig(objective='iso_a95', train_samples=12, test_samples=4,
-                              generations=10, population=20, max_refine=0,
-                              verify_loads=(0.0,), reference_grid=(41, 11, 5)))
+    res = run(
+        OptimiserConfig(
+            objective='iso_a95',
+            train_samples=12,
+            test_samples=4,
+            generations=10,
+            population=20,
+            max_refine=0,
+            verify_loads=(0.0,),
+            reference_grid=(41, 11, 5),
+        )
+    )
     assert res.r2_train > 0.9 and np.isfinite(res.chosen_d1_verified)
     assert res.true_evaluations == 12 + 4 + 1

@@ -374,8 +374,13 @@ def test_pareto_csv_only_new_files_inside_the_allowed_folder(writing_optimiser, 
 
 def test_pareto_overwrite_allowed_by_the_operator(start_node, rclpy_node, tmp_path):
     proc = start_node(
-        'hsehv_opt', 'optimiser', '--ros-args', '-p', f'pareto_dirs:=["{tmp_path}"]',
-        '-p', 'pareto_overwrite:=true',
+        'hsehv_opt',
+        'optimiser',
+        '--ros-args',
+        '-p',
+        f'pareto_dirs:=["{tmp_path}"]',
+        '-p',
+        'pareto_overwrite:=true',
     )
     node, cl = _clients(rclpy_node, proc)
     existing = tmp_path / 'front.csv'

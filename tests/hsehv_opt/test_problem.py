@@ -16,8 +16,7 @@ def test_vectorised_evaluate_objectives_and_constraints(table2_surrogate, space)
     p3 = DesignProblem(space, table2_surrogate.predict, use_d3=True)
     F3 = p3.evaluate(x, return_as_dictionary=True)['F']
     l1 = x[:, 2] - 3.7
-    np.testing.assert_allclose(F3[:, 2], -np.sqrt(2 * x[:, 0] * (l1 ** 2 + 3.7 ** 2) / 8090.0)
-                               / (2 * np.pi))
+    np.testing.assert_allclose(F3[:, 2], -np.sqrt(2 * x[:, 0] * (l1**2 + 3.7**2) / 8090.0) / (2 * np.pi))
 
 
 def test_penalty_and_scaling(table2_surrogate):

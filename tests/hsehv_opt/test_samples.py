@@ -17,13 +17,16 @@ def test_roundtrip_and_fit_table2(tmp_path: Path, table2, table2_surrogate):
     np.testing.assert_allclose(s.rsm.coefficients_si(), table2_surrogate.rsm.coefficients_si())
 
 
-@pytest.mark.parametrize('text, reason', [
-    ('k,c,d1\n1,2,3\n', 'lack column'),
-    ('k,c,L,d1\n' + '2e5,1000,6.5,x\n' * 12, 'non-numeric'),
-    ('k,c,L,d1\n' + '2e5,1000,6.5,0.3\n' * 3, 'full quadratic'),
-    ('k,c,L,d1\n' + '200,1000,6.5,0.3\n' * 12, 'kN/m'),
-    ('k,c,L,d1\n' + '2e5,1000,6.5,nan\n' * 12, 'non-finite'),
-])
+@pytest.mark.parametrize(
+    'text, reason',
+    [
+        ('k,c,d1\n1,2,3\n', 'lack column'),
+        ('k,c,L,d1\n' + '2e5,1000,6.5,x\n' * 12, 'non-numeric'),
+        ('k,c,L,d1\n' + '2e5,1000,6.5,0.3\n' * 3, 'full quadratic'),
+        ('k,c,L,d1\n' + '200,1000,6.5,0.3\n' * 12, 'kN/m'),
+        ('k,c,L,d1\n' + '2e5,1000,6.5,nan\n' * 12, 'non-finite'),
+    ],
+)
 def test_bad_files(tmp_path: Path, text, reason):
     p = tmp_path / 'bad.csv'
     p.write_text(text)

@@ -11,14 +11,17 @@ def test_default_is_eq23_in_si():
     assert s.fixed.l2 == 3.7 and s.fixed.m == 1535.0 and s.fixed.rated_load == 1600.0
 
 
-@pytest.mark.parametrize('lower, upper, reason', [
-    ((5e5, 500, 6.4), (2e5, 5000, 6.7), 'reversed'),
-    ((2e5, 500, 6.4), (2e5, 5000, 6.7), 'empty'),
-    ((2e5, float('nan'), 6.4), (5e5, 5000, 6.7), 'finite'),
-    ((2e5, 500, 3.0), (5e5, 5000, 6.7), 'l2'),
-    ((-1.0, 500, 6.4), (5e5, 5000, 6.7), '> 0'),
-    ((2e5, 500), (5e5, 5000), '3 values'),
-])
+@pytest.mark.parametrize(
+    'lower, upper, reason',
+    [
+        ((5e5, 500, 6.4), (2e5, 5000, 6.7), 'reversed'),
+        ((2e5, 500, 6.4), (2e5, 5000, 6.7), 'empty'),
+        ((2e5, float('nan'), 6.4), (5e5, 5000, 6.7), 'finite'),
+        ((2e5, 500, 3.0), (5e5, 5000, 6.7), 'l2'),
+        ((-1.0, 500, 6.4), (5e5, 5000, 6.7), '> 0'),
+        ((2e5, 500), (5e5, 5000), '3 values'),
+    ],
+)
 def test_invalid_bounds_raise_with_reason(lower, upper, reason):
     with pytest.raises(InvalidDesignSpaceError, match=reason):
         DesignSpace(lower, upper)

@@ -16,7 +16,7 @@ from hsehv_opt.surrogate import (
 
 def quad(x):
     k, c, L = x[:, 0] / 1e5, x[:, 1] / 1e3, x[:, 2]
-    return 0.3 - 0.02 * k ** 2 + 0.01 * c ** 2 + 0.5 * (L - 6.5) ** 2 + 0.01 * k * c + 0.1 * k - 0.05 * c
+    return 0.3 - 0.02 * k**2 + 0.01 * c**2 + 0.5 * (L - 6.5) ** 2 + 0.01 * k * c + 0.1 * k - 0.05 * c
 
 
 def bumpy(x, space):
@@ -33,7 +33,7 @@ def test_quadratic_is_recovered_exactly(space):
     # Scaled-basis coefficients convert exactly to the raw basis.
     si = s.rsm.coefficients_si()
     np.testing.assert_allclose(quadratic_features(xt) @ si, quad(xt), atol=1e-10)
-    assert si[9] == pytest.approx(0.3 + 0.5 * 6.5 ** 2, rel=1e-9)
+    assert si[9] == pytest.approx(0.3 + 0.5 * 6.5**2, rel=1e-9)
     assert si[2] == pytest.approx(0.5, rel=1e-9)
 
 
@@ -97,21 +97,31 @@ def test_refine_loop_adds_rbf_then_samples(space):
         xn = latin_hypercube(space, 15, 100 + it)
         return xn, f(xn)
 
-    res = refine_surrogate(xtr, f(xtr), xte, f(xte), lower=space.lower, upper=space.upper,
-                           kind='auto', r2_threshold=0.999, max_iterations=3, add_samples=add)
+    res = refine_surrogate(
+        xtr,
+        f(xtr),
+        xte,
+        f(xte),
+        lower=space.lower,
+        upper=space.upper,
+        kind='auto',
+        r2_threshold=0.999,
+        max_iterations=3,
+        add_samples=add,
+    )
     kinds = [h.kind for h in res.history]
     assert kinds[:2] == ['rsm', 'rsm_rbf']
-    assert calls == [1, 2, 3][:len(calls)] and len(calls) >= 1
+    assert calls == [1, 2, 3][: len(calls)] and len(calls) >= 1
     assert res.true_evaluations == 15 * len(calls)
     best = max(h.r2_test for h in res.history)
     assert res.surrogate.r2(xte, f(xte)) == pytest.approx(best)
     # Reached quickly when the threshold is lax; rsm never adds the correction.
-    easy = refine_surrogate(xtr, f(xtr), xte, f(xte), lower=space.lower, upper=space.upper,
-                            kind='rsm', r2_threshold=0.5)
+    easy = refine_surrogate(
+        xtr, f(xtr), xte, f(xte), lower=space.lower, upper=space.upper, kind='rsm', r2_threshold=0.5
+    )
     assert easy.reached and [h.kind for h in easy.history] == ['rsm']
     with pytest.raises(InvalidInputError):
-        refine_surrogate(xtr, f(xtr), xte, f(xte), lower=space.lower, upper=space.upper,
-                         kind='kriging')
+        refine_surrogate(xtr, f(xtr), xte, f(xte), lower=space.lower, upper=space.upper, kind='kriging')
 
 
 def test_log_scaled_variables_fit_a_quadratic_in_ln_exactly():

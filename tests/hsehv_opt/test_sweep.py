@@ -59,8 +59,17 @@ def test_parse_and_grid_order():
     assert np.all(x[:15, 0] == 2e5) and np.array_equal(x[:3, 2], np.linspace(6.4, 6.7, 3))
     one = grid_designs(parse_ranges(['k=3e5', 'c=1000', 'L=6.5'], counts=True))
     assert one.tolist() == [[3e5, 1000.0, 6.5]]
-    for bad in (['k=1:2:3', 'c=1:2:3'], ['q=1:2:3'], ['k=2:1:3'], ['k=1:2:0'], ['k=1:2:1'], ['k=a:b:3'],
-                ['k=1:2'], ['k=nan:2:3'], ['k=1:2:3', 'k=1:2:3']):
+    for bad in (
+        ['k=1:2:3', 'c=1:2:3'],
+        ['q=1:2:3'],
+        ['k=2:1:3'],
+        ['k=1:2:0'],
+        ['k=1:2:1'],
+        ['k=a:b:3'],
+        ['k=1:2'],
+        ['k=nan:2:3'],
+        ['k=1:2:3', 'k=1:2:3'],
+    ):
         with pytest.raises(InvalidInputError):
             grid_designs(parse_ranges(bad, counts=True))
     assert parse_ranges(['k=1:2'], counts=False) == {'k': (1.0, 2.0, 0)}
@@ -90,8 +99,16 @@ def test_table_both_formats(tmp_path):
     write_sweep(res, tmp_path / 's.csv')
     a = pq.read_table(tmp_path / 's.parquet')
     b = pacsv.read_csv(tmp_path / 's.csv')
-    assert a.column_names == ['k_n_m', 'c_n_s_m', 'L_m', 'load_kg', 'd1_paper_pp_m_s2', 'f1_hz', 'f2_hz',
-                              'feasible']
+    assert a.column_names == [
+        'k_n_m',
+        'c_n_s_m',
+        'L_m',
+        'load_kg',
+        'd1_paper_pp_m_s2',
+        'f1_hz',
+        'f2_hz',
+        'feasible',
+    ]
     assert a.schema.metadata[b'objective'] == b'paper_pp'
     assert np.array_equal(a['d1_paper_pp_m_s2'].to_numpy(), res.d1)
     # CSV keeps every bit (shortest round-trip repr).
@@ -125,8 +142,24 @@ def test_cli_bad_input_one_line(tmp_path, capsys):
 
 
 def test_cli_local_lhs(tmp_path, capsys):
-    assert main(['--lhs', '50', '--seed', '3', '--loads', '0,800', '--out', str(tmp_path / 's.parquet'),
-                 '--workers', '0', '--quiet']) == 0
+    assert (
+        main(
+            [
+                '--lhs',
+                '50',
+                '--seed',
+                '3',
+                '--loads',
+                '0,800',
+                '--out',
+                str(tmp_path / 's.parquet'),
+                '--workers',
+                '0',
+                '--quiet',
+            ]
+        )
+        == 0
+    )
     assert 'rows       100 (50 designs x 2 loads), objective paper_pp' in capsys.readouterr().out
     t = pq.read_table(tmp_path / 's.parquet')
     cfg = OptimiserConfig(seed=3)
@@ -172,8 +205,19 @@ def test_cli_sweep_on_scheduler_equals_local(cluster, tmp_path):
     assert r1.returncode == 0 and r2.returncode == 0, r1.stderr + r2.stderr
     assert pq.read_table(tmp_path / 'local.parquet').equals(pq.read_table(tmp_path / 'cluster.parquet'))
     r3 = _cli('sweep', '--lhs', '300', '--seed', '7', '--out', str(tmp_path / 'l1.csv'), '--workers', '0')
-    r4 = _cli('sweep', '--lhs', '300', '--seed', '7', '--out', str(tmp_path / 'l2.csv'), '--scheduler',
-              cluster.address, '--chunk', '32')
+    r4 = _cli(
+        'sweep',
+        '--lhs',
+        '300',
+        '--seed',
+        '7',
+        '--out',
+        str(tmp_path / 'l2.csv'),
+        '--scheduler',
+        cluster.address,
+        '--chunk',
+        '32',
+    )
     assert r3.returncode == 0 and r4.returncode == 0, r3.stderr + r4.stderr
     assert (tmp_path / 'l1.csv').read_bytes() == (tmp_path / 'l2.csv').read_bytes()
 

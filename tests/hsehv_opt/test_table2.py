@@ -19,7 +19,6 @@ EQ32_P1, EQ32_P2 = paper.EQ32_P1, paper.EQ32_P2
 EQ37_DESIGN_PAPER_UNITS = paper.EQ37_DESIGN_PAPER_UNITS
 
 
-
 def test_table2_csv_reader_round_trip(table2, tmp_path):
     path = tmp_path / 'table2.csv'
     rows = np.column_stack([table2.x_paper, table2.d1, table2.d2, table2.d3])
@@ -81,8 +80,9 @@ def test_front_ends_and_optimum(table2_front, table2_surrogate, space):
     np.testing.assert_allclose(X[0], [200.0, 5000.0, 6.7], rtol=2e-3)
     np.testing.assert_allclose(X[-1], [500.0, 5000.0, 6.7], rtol=2e-3)
     # The dense reference front agrees.
-    Xr, Fr = dense_reference_front(problem.objectives, problem.constraints, space,
-                                   (201, 21, 11), densify_rounds=1)
+    Xr, Fr = dense_reference_front(
+        problem.objectives, problem.constraints, space, (201, 21, 11), densify_rounds=1
+    )
     np.testing.assert_allclose(to_paper_units(Xr[0]), [200.0, 5000.0, 6.7])
     assert res.F[0, 0] == pytest.approx(Fr[0, 0], abs=1e-4)
     assert res.F[0, 0] == pytest.approx(0.1549, abs=5e-4)

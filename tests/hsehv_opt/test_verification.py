@@ -19,5 +19,11 @@ def test_load_sweep_matches_single_simulations(space):
     assert rows[-1].f1_decoupled == pytest.approx(2.72, abs=5e-3)
     assert all(r.f2_decoupled == pytest.approx(5.70, abs=5e-3) for r in rows)
     assert all(r.f1_coupled < r.f1_decoupled for r in rows)
-    assert set(rows_as_dicts(rows)[0]) == {'load', 'd1', 'f1_decoupled', 'f2_decoupled',
-                                           'f1_coupled', 'f2_coupled'}
+    assert set(rows_as_dicts(rows)[0]) == {
+        'load',
+        'd1',
+        'f1_decoupled',
+        'f2_decoupled',
+        'f1_coupled',
+        'f2_coupled',
+    }

@@ -38,8 +38,13 @@ sys.exit(run(Busy, name='busy'))
 
 
 def start(*args):
-    return subprocess.Popen([sys.executable, '-c', NODE, *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, '-c', NODE, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def wait_ready(proc, timeout=20.0):

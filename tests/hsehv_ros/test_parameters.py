@@ -58,8 +58,13 @@ def close(node, context):
 def test_defaults_from_yaml(config):
     node, params, context = make(config)
     try:
-        assert params.values == {'time_scale': 1.0, 'samples': 10, 'mode': 'fast', 'topics': [],
-                                 'profile.type': 'sine'}
+        assert params.values == {
+            'time_scale': 1.0,
+            'samples': 10,
+            'mode': 'fast',
+            'topics': [],
+            'profile.type': 'sine',
+        }
     finally:
         close(node, context)
 
@@ -76,11 +81,16 @@ def test_integer_for_float_at_start_and_at_run_time(config):
         close(node, context)
 
 
-@pytest.mark.parametrize(('override', 'needle'), [
-    ('time_scale:=0.0', 'outside'), ('time_scale:=fast', 'expected a number'),
-    ('mode:=sometimes', 'must be one of fast, slow'), ('samples:=1000', 'outside'),
-    ('profile.type:=wavy', 'must be one of'),
-])
+@pytest.mark.parametrize(
+    ('override', 'needle'),
+    [
+        ('time_scale:=0.0', 'outside'),
+        ('time_scale:=fast', 'expected a number'),
+        ('mode:=sometimes', 'must be one of fast, slow'),
+        ('samples:=1000', 'outside'),
+        ('profile.type:=wavy', 'must be one of'),
+    ],
+)
 def test_bad_start_values_are_one_line(config, override, needle):
     with pytest.raises(ParameterError) as info:
         make(config, override)

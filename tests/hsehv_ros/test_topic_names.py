@@ -24,11 +24,16 @@ CASES = [
 
 @pytest.mark.ros
 @pytest.mark.parametrize(('package', 'exe', 'override', 'name'), CASES)
-def test_bad_topic_name_exits_2_with_one_line(executable, ros_env_for, tmp_path, package, exe, override,
-                                              name):
+def test_bad_topic_name_exits_2_with_one_line(
+    executable, ros_env_for, tmp_path, package, exe, override, name
+):
     proc = subprocess.run(
         [str(executable(package, exe)), '--ros-args', '-p', override],
-        env=ros_env_for, capture_output=True, text=True, timeout=120, cwd=tmp_path,
+        env=ros_env_for,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
     )
     out = proc.stdout + proc.stderr
     assert proc.returncode == 2, out

@@ -12,7 +12,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def run(*args):
-    env = dict(os.environ, PYTHONPATH=f"{REPO / 'src' / 'hsehv_core'}:{REPO / 'src' / 'hsehv_sim'}")
+    env = dict(os.environ, PYTHONPATH=f'{REPO / "src" / "hsehv_core"}:{REPO / "src" / "hsehv_sim"}')
     return subprocess.run(
         [sys.executable, '-m', 'hsehv_sim', *args], capture_output=True, text=True, env=env, timeout=120
     )

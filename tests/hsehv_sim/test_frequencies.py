@@ -33,8 +33,11 @@ def test_frequencies_broadcast_over_designs():
 def test_damped_modes_tend_to_undamped_as_damping_vanishes():
     light = CarParameters(**(KLK2.as_dict() | {'c': 1e-6}))
     modes = damped_modes(light)
-    np.testing.assert_allclose([m.damped_hz for m in modes],
-                               coupled_frequencies(KLK2.k, KLK2.l1, KLK2.l2, m=KLK2.m, J=KLK2.J), rtol=1e-9)
+    np.testing.assert_allclose(
+        [m.damped_hz for m in modes],
+        coupled_frequencies(KLK2.k, KLK2.l1, KLK2.l2, m=KLK2.m, J=KLK2.J),
+        rtol=1e-9,
+    )
     heavy = damped_modes(KLK2)
     assert all(0 < m.damping_ratio < 0.2 for m in heavy)
     assert all(m.damped_hz < m.undamped_hz for m in heavy)

@@ -42,11 +42,17 @@ def test_constant_speed():
     assert list(h) == [3.7, 10.7] and list(v) == [7.0, 7.0] and list(a) == [0.0, 0.0]
 
 
-@pytest.mark.parametrize('cfg,reason', [
-    ({'type': 'trip', 'travel': -1}, 'travel'), ({'type': 'trip', 'jerk': 0}, 'jerk'),
-    ({'type': 'trip', 'direction': 2}, 'direction'), ({'type': 'constant', 'speed': 0}, 'speed'),
-    ({'type': 'lift'}, 'unknown motion'), ({'type': 'trip', 'colour': 3}, 'bad fields'),
-])
+@pytest.mark.parametrize(
+    'cfg,reason',
+    [
+        ({'type': 'trip', 'travel': -1}, 'travel'),
+        ({'type': 'trip', 'jerk': 0}, 'jerk'),
+        ({'type': 'trip', 'direction': 2}, 'direction'),
+        ({'type': 'constant', 'speed': 0}, 'speed'),
+        ({'type': 'lift'}, 'unknown motion'),
+        ({'type': 'trip', 'colour': 3}, 'bad fields'),
+    ],
+)
 def test_bad_motion(cfg, reason):
     with pytest.raises(InvalidParameterError, match=reason):
         motion_from_config(cfg)

@@ -44,8 +44,9 @@ def _pp(**kw):
     extra = {}
     for key, value in kw.items():
         (args if key in args else extra)[key] = value
-    return float(peak_to_peak_sine(args['k'], args['c'], args['l1'], args['l2'], m=KLK2.m,
-                                   **({'J': KLK2.J} | extra)))
+    return float(
+        peak_to_peak_sine(args['k'], args['c'], args['l1'], args['l2'], m=KLK2.m, **({'J': KLK2.J} | extra))
+    )
 
 
 def test_peak_to_peak_rises_with_speed():

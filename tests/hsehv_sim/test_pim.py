@@ -28,10 +28,22 @@ def _reference(car, speed=7.0, amplitude=1e-3, amplitude_right=0.0, wavelength=5
 
     def u(t):
         up, low = kappa * (speed * t + car.L), kappa * speed * t
-        d = np.array([amplitude * np.sin(up), amplitude * np.sin(low),
-                      amplitude_right * np.sin(up), amplitude_right * np.sin(low)])
-        v = w * np.array([amplitude * np.cos(up), amplitude * np.cos(low),
-                          amplitude_right * np.cos(up), amplitude_right * np.cos(low)])
+        d = np.array(
+            [
+                amplitude * np.sin(up),
+                amplitude * np.sin(low),
+                amplitude_right * np.sin(up),
+                amplitude_right * np.sin(low),
+            ]
+        )
+        v = w * np.array(
+            [
+                amplitude * np.cos(up),
+                amplitude * np.cos(low),
+                amplitude_right * np.cos(up),
+                amplitude_right * np.cos(low),
+            ]
+        )
         return d, v
 
     def rhs(t, z):
@@ -45,8 +57,9 @@ def _reference(car, speed=7.0, amplitude=1e-3, amplitude_right=0.0, wavelength=5
     return sol.y.T, acc
 
 
-@pytest.mark.parametrize('car', [KLK2, CarParameters(m=1535, J=8090, k=3.2e5, c=4200, l1=3.0, l2=3.7,
-                                                     load=800)])
+@pytest.mark.parametrize(
+    'car', [KLK2, CarParameters(m=1535, J=8090, k=3.2e5, c=4200, l1=3.0, l2=3.7, load=800)]
+)
 def test_sine_stepping_matches_solve_ivp(car):
     ref_state, ref_acc = _reference(car, amplitude_right=0.4e-3)
     resp = sine_response(car, amplitude_right=0.4e-3)
@@ -64,8 +77,9 @@ def test_steady_start_is_the_closed_form_periodic_solution():
 
 def test_rest_start_decays_to_the_steady_state():
     resp = sine_response(KLK2, duration=60.0)
-    system, _ = sine_system(KLK2.k, KLK2.c, KLK2.l1, KLK2.l2, m=KLK2.m, J=KLK2.J, speed=7.0,
-                            amplitude=1e-3, wavelength=5.0)
+    system, _ = sine_system(
+        KLK2.k, KLK2.c, KLK2.l1, KLK2.l2, m=KLK2.m, J=KLK2.J, speed=7.0, amplitude=1e-3, wavelength=5.0
+    )
     steady = np.imag(system.acc[0] * np.exp(1j * system.omega * resp.t))
     tail = resp.t > 50
     assert np.abs(resp.point_acceleration[tail] - steady[tail]).max() < 1e-6 * np.abs(steady).max()
@@ -95,7 +109,7 @@ def test_streaming_in_blocks_equals_one_call():
     r = system.load(rng.normal(size=(500, 4)) * 1e-3, rng.normal(size=(500, 4)) * 1e-2)
     whole = StreamingIntegrator(system.h, 1e-3).push(r)[0]
     stream = StreamingIntegrator(system.h, 1e-3)
-    parts = [stream.push(r[i:i + 13])[0] for i in range(0, 500, 13)]
+    parts = [stream.push(r[i : i + 13])[0] for i in range(0, 500, 13)]
     np.testing.assert_array_equal(np.concatenate(parts), whole)
 
 

@@ -33,8 +33,10 @@ def test_simulate_trip_reads_the_excitation_of_its_car():
     np.testing.assert_array_equal(trip.velocity, u_dot)
 
 
-@pytest.mark.parametrize('kwargs,reason', [({'l1': 0.0}, 'l1'), ({'l2': -1.0}, 'l2'), ({'dt': 0.0}, 'dt'),
-                                           ({'l1': float('nan')}, 'l1')])
+@pytest.mark.parametrize(
+    'kwargs,reason',
+    [({'l1': 0.0}, 'l1'), ({'l2': -1.0}, 'l2'), ({'dt': 0.0}, 'dt'), ({'l1': float('nan')}, 'l1')],
+)
 def test_bad_shoe_distances_are_rejected(kwargs, reason):
     with pytest.raises(InvalidParameterError, match=reason):
         trip_excitation(RAIL, MOTION, **({'l1': 2.8, 'l2': 3.7, 'dt': 1e-3} | kwargs))

@@ -11,8 +11,17 @@ import yaml
 
 from .graph import config_file
 
-SEARCH_FIELDS = ('population', 'generations', 'crossover', 'mutation', 'train_samples', 'test_samples',
-                 'algorithm', 'weight', 'seed')
+SEARCH_FIELDS = (
+    'population',
+    'generations',
+    'crossover',
+    'mutation',
+    'train_samples',
+    'test_samples',
+    'algorithm',
+    'weight',
+    'seed',
+)
 """The study's optimise settings that every Optimise request and goal it sends carries."""
 
 

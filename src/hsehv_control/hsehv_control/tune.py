@@ -134,8 +134,13 @@ class ControllerProblem(Problem):
             raise TuneCancelled(msg)
         self.evaluations += 1
         try:
-            ev = evaluate(controller=self.controller, options=opts, passive=self.passive_cache.get(key),
-                          rail_map=self.map_cache.get(key), **kw)
+            ev = evaluate(
+                controller=self.controller,
+                options=opts,
+                passive=self.passive_cache.get(key),
+                rail_map=self.map_cache.get(key),
+                **kw,
+            )
         except ControllerError:
             return np.array([1.0e3, 1.0e6]), np.array([1.0, 1.0])
         self.passive_cache[key] = ev.passive_ride

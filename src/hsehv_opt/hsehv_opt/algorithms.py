@@ -58,11 +58,13 @@ class GASettings:
     def __post_init__(self) -> None:
         """Raise :class:`InvalidInputError` with the first unusable setting."""
         if self.algorithm not in ALGORITHMS:
-            raise InvalidInputError(f"unknown algorithm {self.algorithm!r}; choose one of "
-                                    f"{', '.join(ALGORITHMS)}")
+            raise InvalidInputError(
+                f'unknown algorithm {self.algorithm!r}; choose one of {", ".join(ALGORITHMS)}'
+            )
         if int(self.population) != self.population or self.population < MIN_POPULATION:
-            raise InvalidInputError(f'population must be an integer >= {MIN_POPULATION}, got '
-                                    f'{self.population!r}')
+            raise InvalidInputError(
+                f'population must be an integer >= {MIN_POPULATION}, got {self.population!r}'
+            )
         if int(self.generations) != self.generations or self.generations < 1:
             raise InvalidInputError(f'generations must be an integer >= 1, got {self.generations!r}')
         for name in ('crossover', 'mutation'):
@@ -87,20 +89,22 @@ def make_algorithm(settings: GASettings, n_obj: int):
     mutation = PM(prob=1.0, prob_var=settings.mutation, eta=settings.pm_eta)
     pop = int(settings.population)
     if settings.algorithm == 'nsga2':
-        return NSGA2(pop_size=pop, crossover=crossover, mutation=mutation,
-                     eliminate_duplicates=True)
+        return NSGA2(pop_size=pop, crossover=crossover, mutation=mutation, eliminate_duplicates=True)
     if settings.algorithm == 'spea2':
-        return SPEA2(pop_size=pop, crossover=crossover, mutation=mutation,
-                     eliminate_duplicates=True)
+        return SPEA2(pop_size=pop, crossover=crossover, mutation=mutation, eliminate_duplicates=True)
     if settings.algorithm == 'smsemoa':
-        return SMSEMOA(pop_size=pop, crossover=crossover, mutation=mutation,
-                       eliminate_duplicates=True)
+        return SMSEMOA(pop_size=pop, crossover=crossover, mutation=mutation, eliminate_duplicates=True)
     if n_obj == 2:
         ref_dirs = get_reference_directions('uniform', 2, n_partitions=pop - 1)
     else:
         ref_dirs = get_reference_directions('energy', n_obj, pop, seed=settings.seed)
-    return MOEAD(ref_dirs, n_neighbors=min(15, pop - 1), prob_neighbor_mating=0.7,
-                 crossover=crossover, mutation=mutation)
+    return MOEAD(
+        ref_dirs,
+        n_neighbors=min(15, pop - 1),
+        prob_neighbor_mating=0.7,
+        crossover=crossover,
+        mutation=mutation,
+    )
 
 
 @dataclass
@@ -127,11 +131,16 @@ class MogaResult:
     algorithm: str = 'nsga2'
 
 
-def run_moga(problem: Problem, settings: GASettings, *,
-             hypervolume: Callable[[np.ndarray], float] | None = None,
-             progress: Callable[[Progress], None] | None = None,
-             cancel: Callable[[], bool] | None = None, record_every: int = 1,
-             use_archive: bool = True) -> MogaResult:
+def run_moga(
+    problem: Problem,
+    settings: GASettings,
+    *,
+    hypervolume: Callable[[np.ndarray], float] | None = None,
+    progress: Callable[[Progress], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    record_every: int = 1,
+    use_archive: bool = True,
+) -> MogaResult:
     """Run the GA generation by generation (pymoo's setup/has_next/next loop).
 
     After each generation ``cancel()`` is checked (True raises :class:`CancelledError`), the
@@ -146,8 +155,9 @@ def run_moga(problem: Problem, settings: GASettings, *,
         return _run_arrays(problem, settings, hypervolume, progress, cancel, record_every)
     t0 = time.perf_counter()
     algo = make_algorithm(settings, problem.n_obj)
-    algo.setup(problem, termination=('n_gen', int(settings.generations)), seed=int(settings.seed),
-               verbose=False)
+    algo.setup(
+        problem, termination=('n_gen', int(settings.generations)), seed=int(settings.seed), verbose=False
+    )
     history: list[Progress] = []
     arch_x = np.empty((0, problem.n_var))
     arch_f = np.empty((0, problem.n_obj))
@@ -163,14 +173,22 @@ def run_moga(problem: Problem, settings: GASettings, *,
             F = arch_f if use_archive else _feasible_front(opt)
             F = _unscale(problem, F)
             hv = float(hypervolume(F)) if len(F) else 0.0
-            rep = Progress(gen, int(settings.generations), int(algo.evaluator.n_eval), hv,
-                           time.perf_counter() - t0)
+            rep = Progress(
+                gen, int(settings.generations), int(algo.evaluator.n_eval), hv, time.perf_counter() - t0
+            )
             history.append(rep)
             if progress is not None:
                 progress(rep)
         elif progress is not None:
-            progress(Progress(gen, int(settings.generations), int(algo.evaluator.n_eval),
-                              float('nan'), time.perf_counter() - t0))
+            progress(
+                Progress(
+                    gen,
+                    int(settings.generations),
+                    int(algo.evaluator.n_eval),
+                    float('nan'),
+                    time.perf_counter() - t0,
+                )
+            )
     if use_archive:
         X, F = arch_x, arch_f
     else:
@@ -179,8 +197,15 @@ def run_moga(problem: Problem, settings: GASettings, *,
         F = np.atleast_2d(res.F) if res.F is not None else np.empty((0, problem.n_obj))
     F = _unscale(problem, F)
     order = np.argsort(F[:, 0]) if len(F) else np.arange(0)
-    return MogaResult(X[order], F[order], int(algo.evaluator.n_eval), int(algo.n_gen) - 1,
-                      time.perf_counter() - t0, history, settings.algorithm)
+    return MogaResult(
+        X[order],
+        F[order],
+        int(algo.evaluator.n_eval),
+        int(algo.n_gen) - 1,
+        time.perf_counter() - t0,
+        history,
+        settings.algorithm,
+    )
 
 
 def _feasible_front(opt) -> np.ndarray:
@@ -203,8 +228,9 @@ def _feasible_members(pop) -> tuple[np.ndarray, np.ndarray]:
     return X, F
 
 
-def merge_archive(arch_x: np.ndarray, arch_f: np.ndarray, X: np.ndarray,
-                  F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def merge_archive(
+    arch_x: np.ndarray, arch_f: np.ndarray, X: np.ndarray, F: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Merge feasible designs ``X`` with objectives ``F`` into the non-dominated archive
     (``arch_x``, ``arch_f``); exact duplicates are dropped."""
     if len(X) == 0:
@@ -225,9 +251,15 @@ def _unscale(problem: Problem, F: np.ndarray) -> np.ndarray:
 
 def _run_arrays(problem, settings, hypervolume, progress, cancel, record_every) -> MogaResult:
     t0 = time.perf_counter()
-    algo = ArrayNSGA2(problem, pop_size=settings.population, crossover=settings.crossover,
-                      mutation=settings.mutation, sbx_eta=settings.sbx_eta, pm_eta=settings.pm_eta,
-                      seed=settings.seed)
+    algo = ArrayNSGA2(
+        problem,
+        pop_size=settings.population,
+        crossover=settings.crossover,
+        mutation=settings.mutation,
+        sbx_eta=settings.sbx_eta,
+        pm_eta=settings.pm_eta,
+        seed=settings.seed,
+    )
     history: list[Progress] = []
     arch_x = np.empty((0, problem.n_var))
     arch_f = np.empty((0, problem.n_obj))
@@ -246,5 +278,4 @@ def _run_arrays(problem, settings, hypervolume, progress, cancel, record_every) 
             progress(Progress(gen, total, algo.n_eval, hv, time.perf_counter() - t0))
     F = _unscale(problem, arch_f)
     order = np.argsort(F[:, 0]) if len(F) else np.arange(0)
-    return MogaResult(arch_x[order], F[order], algo.n_eval, total, time.perf_counter() - t0,
-                      history, 'nsga2')
+    return MogaResult(arch_x[order], F[order], algo.n_eval, total, time.perf_counter() - t0, history, 'nsga2')

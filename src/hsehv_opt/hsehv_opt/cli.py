@@ -223,11 +223,21 @@ def cmd_optimise_ride(args) -> int:
 
     missing = [f'--{n}' for n in ('m', 'J', 'l1', 'l2') if getattr(args, n) is None]
     if missing:
-        raise InvalidInputError(f"--from-ride needs the car: {' '.join(missing)}")
+        raise InvalidInputError(f'--from-ride needs the car: {" ".join(missing)}')
     cfg = _config(args)
-    res = optimise_from_ride(cfg, args.from_ride, m=args.m, J=args.J, l1=args.l1, l2=args.l2,
-                             topic=args.ride_topic, lower=args.lower, upper=args.upper,
-                             identify_options=_identify_options(args), progress=_progress_printer(args.quiet))
+    res = optimise_from_ride(
+        cfg,
+        args.from_ride,
+        m=args.m,
+        J=args.J,
+        l1=args.l1,
+        l2=args.l2,
+        topic=args.ride_topic,
+        lower=args.lower,
+        upper=args.upper,
+        identify_options=_identify_options(args),
+        progress=_progress_printer(args.quiet),
+    )
     out = res.as_dict(front_limit=args.front_limit)
     if args.plot:
         from hsehv_opt.plots import plot_all
@@ -245,25 +255,37 @@ def cmd_optimise_ride(args) -> int:
     t = fr['tradeoff']
     m = fr['measured_design']
     print(f'objective      {res.result.objective_note}')
-    print(f"bounds         k {fr['bounds']['lower'][0] / 1e3:.0f}-{fr['bounds']['upper'][0] / 1e3:.0f} kN/m, "
-          f"c {fr['bounds']['lower'][1]:.0f}-{fr['bounds']['upper'][1]:.0f} N s/m, "
-          f"L {fr['bounds']['lower'][2]:.2f}-{fr['bounds']['upper'][2]:.2f} m (around the measured design)")
-    print(f"surrogate      {s['kind']}, R^2 train {s['r2_train']:.3f}, test {s['r2_test']:.3f} "
-          f"(max |error| {s['test_max_abs_error']:.4f} m/s^2)")
-    print(f"measured       k = {m['k_n_m'] / 1e3:.1f} kN/m, c = {m['c_n_s_m']:.0f} N s/m, "
-          f"L = {m['L_m']:.3f} m: "
-          f"d1 {fr['measured_d1']:.4f} m/s^2 over the same rails")
-    print(f"chosen         k = {c['k_kn_m']:.1f} kN/m, c = {c['c_n_s_m']:.0f} N s/m, L = {c['L_m']:.3f} m: "
-          f"d1 {fr['chosen_d1']:.4f} m/s^2 verified ({100 * fr['improvement']:.0f} % lower), "
-          f"{c['d1']:.4f} by the surrogate, f1 {-c['d2']:.2f} Hz (coupled, empty car)")
+    print(
+        f'bounds         k {fr["bounds"]["lower"][0] / 1e3:.0f}-{fr["bounds"]["upper"][0] / 1e3:.0f} kN/m, '
+        f'c {fr["bounds"]["lower"][1]:.0f}-{fr["bounds"]["upper"][1]:.0f} N s/m, '
+        f'L {fr["bounds"]["lower"][2]:.2f}-{fr["bounds"]["upper"][2]:.2f} m (around the measured design)'
+    )
+    print(
+        f'surrogate      {s["kind"]}, R^2 train {s["r2_train"]:.3f}, test {s["r2_test"]:.3f} '
+        f'(max |error| {s["test_max_abs_error"]:.4f} m/s^2)'
+    )
+    print(
+        f'measured       k = {m["k_n_m"] / 1e3:.1f} kN/m, c = {m["c_n_s_m"]:.0f} N s/m, '
+        f'L = {m["L_m"]:.3f} m: '
+        f'd1 {fr["measured_d1"]:.4f} m/s^2 over the same rails'
+    )
+    print(
+        f'chosen         k = {c["k_kn_m"]:.1f} kN/m, c = {c["c_n_s_m"]:.0f} N s/m, L = {c["L_m"]:.3f} m: '
+        f'd1 {fr["chosen_d1"]:.4f} m/s^2 verified ({100 * fr["improvement"]:.0f} % lower), '
+        f'{c["d1"]:.4f} by the surrogate, f1 {-c["d2"]:.2f} Hz (coupled, empty car)'
+    )
     pos = t['chosen_position_in_bounds']
-    print(f"trade-off      front of {t['front_size']} designs, d1 {t['front_width']['d1_m_s2']:.4f} m/s^2 "
-          f"({100 * t['front_width']['d1_relative']:.0f} %) and f1 {t['front_width']['d2_hz']:.2f} Hz wide; "
-          f"chosen at k {pos['k']:.2f}, c {pos['c']:.2f}, L {pos['L']:.2f} of the bounds (0 lower, 1 upper): "
-          f"{'genuine' if t['genuine'] else 'a trade-off' if t['front_is_tradeoff'] else 'NOT a trade-off'}"
-          + ''.join(f"; {n} bound-limited (d1 {100 * t['bound_sensitivity'][n]:+.1f} % at mid-range)"
-                    for n in t['bound_limited']))
-    print(f"wall time      {fr['wall_s']:.1f} s")
+    print(
+        f'trade-off      front of {t["front_size"]} designs, d1 {t["front_width"]["d1_m_s2"]:.4f} m/s^2 '
+        f'({100 * t["front_width"]["d1_relative"]:.0f} %) and f1 {t["front_width"]["d2_hz"]:.2f} Hz wide; '
+        f'chosen at k {pos["k"]:.2f}, c {pos["c"]:.2f}, L {pos["L"]:.2f} of the bounds (0 lower, 1 upper): '
+        f'{"genuine" if t["genuine"] else "a trade-off" if t["front_is_tradeoff"] else "NOT a trade-off"}'
+        + ''.join(
+            f'; {n} bound-limited (d1 {100 * t["bound_sensitivity"][n]:+.1f} % at mid-range)'
+            for n in t['bound_limited']
+        )
+    )
+    print(f'wall time      {fr["wall_s"]:.1f} s')
     return 0
 
 
@@ -341,16 +363,25 @@ def cmd_direct(args) -> int:
     from hsehv_opt.workflow import run
 
     cfg = _config(args)
-    with dask_client(args.scheduler, 0 if args.scheduler is None else None,
-                     connect_timeout_s=args.connect_timeout) as client:
+    with dask_client(
+        args.scheduler, 0 if args.scheduler is None else None, connect_timeout_s=args.connect_timeout
+    ) as client:
         res = run(cfg, progress=_progress_printer(args.quiet))
         d = direct_optimise(cfg, progress=None, client=client)
-    out = {'direct_wall_s': d.wall_s, 'direct_hv_ratio': d.hv_ratio,
-           'direct_true_evaluations': d.true_evaluations,
-           'direct_chosen': {'k_n_m': d.chosen_x[0], 'c_n_s_m': d.chosen_x[1], 'L_m': d.chosen_x[2],
-                             'd1': d.chosen_F[0], 'd2': d.chosen_F[1]},
-           'surrogate_chosen': res.to_dict(front_limit=0)['chosen'],
-           'comparison': surrogate_vs_direct(res, d)}
+    out = {
+        'direct_wall_s': d.wall_s,
+        'direct_hv_ratio': d.hv_ratio,
+        'direct_true_evaluations': d.true_evaluations,
+        'direct_chosen': {
+            'k_n_m': d.chosen_x[0],
+            'c_n_s_m': d.chosen_x[1],
+            'L_m': d.chosen_x[2],
+            'd1': d.chosen_F[0],
+            'd2': d.chosen_F[1],
+        },
+        'surrogate_chosen': res.to_dict(front_limit=0)['chosen'],
+        'comparison': surrogate_vs_direct(res, d),
+    }
     print(json.dumps(jsonable(tagged(schema.DIRECT, out)), indent=1))
     return 0
 
@@ -366,33 +397,55 @@ def print_identification(ident, file=None) -> None:
     file = file or sys.stdout
     d = ident.as_dict()
     p = lambda *a: print(*a, file=file)
-    p(f"recording      {d['source']}: {len(d['runs'])} run(s) used, "
-      + ', '.join(f"{r['speed_m_s']:+.2f} m/s for {r['constant_speed_s']:.1f} s" for r in d['runs']))
+    p(
+        f'recording      {d["source"]}: {len(d["runs"])} run(s) used, '
+        + ', '.join(f'{r["speed_m_s"]:+.2f} m/s for {r["constant_speed_s"]:.1f} s' for r in d['runs'])
+    )
     p(f'k              {ident.k / 1e3:.1f} kN/m +- {ident.k_std / 1e3:.1f} (1 sigma)')
     p(f'c              {ident.c:.0f} N s/m +- {ident.c_std:.0f}')
     for i, m in enumerate(ident.modes, 1):
-        p(f"mode {i}         {m['f_hz']:.3f} Hz +- {m['f_std_hz']:.3f} (damped), zeta {m['zeta']:.3f}; "
-          f"undamped coupled {m['undamped_hz']:.3f} Hz, eq 17 {ident.decoupled_hz[i - 1]:.3f} Hz")
-    oo = ', '.join(f"{m['f_hz']:.2f} Hz (zeta {m['zeta']:.2f})" for m in ident.output_only_modes) or 'none'
+        p(
+            f'mode {i}         {m["f_hz"]:.3f} Hz +- {m["f_std_hz"]:.3f} (damped), zeta {m["zeta"]:.3f}; '
+            f'undamped coupled {m["undamped_hz"]:.3f} Hz, eq 17 {ident.decoupled_hz[i - 1]:.3f} Hz'
+        )
+    oo = ', '.join(f'{m["f_hz"]:.2f} Hz (zeta {m["zeta"]:.2f})' for m in ident.output_only_modes) or 'none'
     fm = ident.from_modes
-    via = (f" -> k {fm['k_n_m'] / 1e3:.0f} kN/m, c {fm['c_n_s_m']:.0f} N s/m by the coupled eigenproblem "
-           '(start of the spectrum fit)') if fm else ''
+    via = (
+        (
+            f' -> k {fm["k_n_m"] / 1e3:.0f} kN/m, c {fm["c_n_s_m"]:.0f} N s/m by the coupled eigenproblem '
+            '(start of the spectrum fit)'
+        )
+        if fm
+        else ''
+    )
     p(f'peaks          {oo}{via}')
     r = d['rail']
-    p(f"rail           rms {r['rms_in_band_mm']:.3f} mm over {r['band_cycles_per_m'][0]:.3f}-"
-      f"{r['band_cycles_per_m'][1]:.3f} cycles/m, joint steps rms {r['joint_step_rms_mm']:.3f} mm "
-      f"every {r['joint_spacing_m']:g} m")
-    p(f'fit            R^2 {ident.fit:.3f} of the log spectra, {ident.fit_db:.2f} dB rms; ISO max pk-pk (y) '
-      f'measured {ident.iso_max_pp_measured:.4f}, simulated {ident.iso_max_pp_simulated:.4f} m/s^2')
-    p(f"noise          {d['noise_rms_mg']:.2f} mg rms ({ident.noise_source})")
-    p(f"trusted        {'yes' if ident.trusted else 'NO'}")
+    p(
+        f'rail           rms {r["rms_in_band_mm"]:.3f} mm over {r["band_cycles_per_m"][0]:.3f}-'
+        f'{r["band_cycles_per_m"][1]:.3f} cycles/m, joint steps rms {r["joint_step_rms_mm"]:.3f} mm '
+        f'every {r["joint_spacing_m"]:g} m'
+    )
+    p(
+        f'fit            R^2 {ident.fit:.3f} of the log spectra, {ident.fit_db:.2f} dB rms; '
+        f'ISO max pk-pk (y) measured {ident.iso_max_pp_measured:.4f}, '
+        f'simulated {ident.iso_max_pp_simulated:.4f} m/s^2'
+    )
+    p(f'noise          {d["noise_rms_mg"]:.2f} mg rms ({ident.noise_source})')
+    p(f'trusted        {"yes" if ident.trusted else "NO"}')
 
 
 def cmd_identify(args) -> int:
     from hsehv_opt.identify import identify
 
-    ident = identify(args.file, m=args.m, J=args.J, l1=args.l1, l2=args.l2, topic=args.topic,
-                     options=_identify_options(args))
+    ident = identify(
+        args.file,
+        m=args.m,
+        J=args.J,
+        l1=args.l1,
+        l2=args.l2,
+        topic=args.topic,
+        options=_identify_options(args),
+    )
     if args.json:
         print(json.dumps(jsonable(tagged(schema.IDENTIFY, ident.as_dict())), indent=1))
     else:
@@ -410,8 +463,9 @@ def _car_arguments(p, required: bool) -> None:
     p.add_argument('--J', type=float, required=required, help='moment of inertia [kg m^2]')
     p.add_argument('--l1', type=float, required=required, help='mass centre to the upper shoes [m]')
     p.add_argument('--l2', type=float, required=required, help='mass centre to the lower shoes [m]')
-    p.add_argument('--point', type=float, default=0.0,
-                   help='sensor height above the mass centre [m] (default 0)')
+    p.add_argument(
+        '--point', type=float, default=0.0, help='sensor height above the mass centre [m] (default 0)'
+    )
 
 
 def _common(p) -> None:
@@ -442,12 +496,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--plot', metavar='DIR', help='write front/surrogate/convergence PNGs')
     p.add_argument('--front-limit', type=int, default=None, help='at most this many front points')
-    p.add_argument('--from-ride', metavar='FILE',
-                   help='optimise the car measured in this recording (identified car and rail)')
+    p.add_argument(
+        '--from-ride',
+        metavar='FILE',
+        help='optimise the car measured in this recording (identified car and rail)',
+    )
     _car_arguments(p, required=False)
     p.add_argument('--ride-topic', help="acceleration topic in the ride's bag")
-    p.add_argument('--lower', type=float, nargs=3, metavar=('K', 'C', 'L'),
-                   help='--from-ride bounds [N/m, N s/m, m] (default: around the measured design)')
+    p.add_argument(
+        '--lower',
+        type=float,
+        nargs=3,
+        metavar=('K', 'C', 'L'),
+        help='--from-ride bounds [N/m, N s/m, m] (default: around the measured design)',
+    )
     p.add_argument('--upper', type=float, nargs=3, metavar=('K', 'C', 'L'))
     p.set_defaults(func=cmd_optimise)
     p = sub.add_parser('identify', help='identify k, c and the rail PSD from a recorded ride')

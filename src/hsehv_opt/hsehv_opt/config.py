@@ -67,22 +67,40 @@ class OptimiserConfig:
     # -- derived objects ------------------------------------------------------------------------
     def space(self) -> DesignSpace:
         """The design space and fixed parameters of this run."""
-        fixed = FixedParameters(m=self.mass, J=self.inertia, rated_load=self.rated_load,
-                                l2=self.lower_shoe_distance, speed=self.speed,
-                                wavelength=self.wavelength, amplitude=self.amplitude,
-                                amplitude_right=self.amplitude_right)
+        fixed = FixedParameters(
+            m=self.mass,
+            J=self.inertia,
+            rated_load=self.rated_load,
+            l2=self.lower_shoe_distance,
+            speed=self.speed,
+            wavelength=self.wavelength,
+            amplitude=self.amplitude,
+            amplitude_right=self.amplitude_right,
+        )
         return DesignSpace(lower=tuple(self.lower), upper=tuple(self.upper), fixed=fixed)
 
     def simulation(self) -> SimulationSettings:
         """The modelling choices of the true model."""
-        return SimulationSettings(duration=self.duration, dt=self.dt, start=self.start, point=self.point,
-                                  trip_dt=self.trip_dt, trip_travel=self.trip_travel)
+        return SimulationSettings(
+            duration=self.duration,
+            dt=self.dt,
+            start=self.start,
+            point=self.point,
+            trip_dt=self.trip_dt,
+            trip_travel=self.trip_travel,
+        )
 
     def ga(self) -> GASettings:
         """The GA settings."""
-        return GASettings(algorithm=self.algorithm, population=self.population,
-                          generations=self.generations, crossover=self.crossover,
-                          mutation=self.mutation, seed=self.seed, engine=self.engine)
+        return GASettings(
+            algorithm=self.algorithm,
+            population=self.population,
+            generations=self.generations,
+            crossover=self.crossover,
+            mutation=self.mutation,
+            seed=self.seed,
+            engine=self.engine,
+        )
 
     def sigma(self) -> float | str:
         """The RBF width: a number, or 'loocv' for the leave-one-out choice."""
@@ -100,14 +118,17 @@ class OptimiserConfig:
         self.simulation()
         self.ga()
         if self.objective not in OBJECTIVES:
-            raise InvalidInputError(f"unknown objective {self.objective!r}; choose one of "
-                                    f"{', '.join(OBJECTIVES)}")
+            raise InvalidInputError(
+                f'unknown objective {self.objective!r}; choose one of {", ".join(OBJECTIVES)}'
+            )
         if self.surrogate not in SURROGATE_KINDS:
-            raise InvalidInputError(f"unknown surrogate {self.surrogate!r}; choose one of "
-                                    f"{', '.join(SURROGATE_KINDS)}")
+            raise InvalidInputError(
+                f'unknown surrogate {self.surrogate!r}; choose one of {", ".join(SURROGATE_KINDS)}'
+            )
         if self.train_samples < 10:
-            raise InvalidInputError(f'train_samples must be >= 10 (10 quadratic terms), got '
-                                    f'{self.train_samples}')
+            raise InvalidInputError(
+                f'train_samples must be >= 10 (10 quadratic terms), got {self.train_samples}'
+            )
         if self.test_samples < 0 or self.test_samples == 1:
             raise InvalidInputError(f'test_samples must be 0 or >= 2, got {self.test_samples}')
         if not 0.0 < self.r2_threshold <= 1.0:
@@ -139,16 +160,43 @@ _TUPLE_FIELDS = {'lower', 'upper', 'verify_loads', 'reference_grid'}
 #: Keys of config/optimiser.yaml that only the ROS node reads (ignored by the library).
 NODE_ONLY_KEYS = frozenset({'max_pareto', 'pareto_dirs', 'pareto_overwrite'})
 REQUEST_FIELDS = (
-    'lower', 'upper', 'mass', 'inertia', 'rated_load', 'lower_shoe_distance', 'speed', 'amplitude',
-    'wavelength', 'min_frequency', 'objective', 'coupled_frequencies', 'use_d3', 'train_samples',
-    'test_samples', 'surrogate', 'r2_threshold', 'algorithm', 'population', 'generations', 'crossover',
-    'mutation', 'seed', 'weight',
+    'lower',
+    'upper',
+    'mass',
+    'inertia',
+    'rated_load',
+    'lower_shoe_distance',
+    'speed',
+    'amplitude',
+    'wavelength',
+    'min_frequency',
+    'objective',
+    'coupled_frequencies',
+    'use_d3',
+    'train_samples',
+    'test_samples',
+    'surrogate',
+    'r2_threshold',
+    'algorithm',
+    'population',
+    'generations',
+    'crossover',
+    'mutation',
+    'seed',
+    'weight',
 )
 """The OptimiserConfig fields an Optimise request (service and action, the same fields in this order)
 may set; tests/hsehv_opt/test_request_fields.py checks the .srv, the .action and the node against it."""
 REQUEST_NODE_FIELDS = (
-    'max_pareto', 'pareto_csv', 'ride_path', 'ride_topic',
-    'controller', 'force_objective', 'tune_shoes', 'force_limit', 'tune_travel',
+    'max_pareto',
+    'pareto_csv',
+    'ride_path',
+    'ride_topic',
+    'controller',
+    'force_objective',
+    'tune_shoes',
+    'force_limit',
+    'tune_travel',
 )
 """The request fields that the node reads itself (after REQUEST_FIELDS in the .srv and the .action);
 ``controller`` and the four after it select the tuning of an active-guide controller

@@ -55,7 +55,7 @@ def generational_distance(F: np.ndarray, reference_front: np.ndarray) -> float:
     if len(F) == 0:
         return float('nan')
     r, _ = cKDTree(np.asarray(reference_front, float)).query(F)
-    return float(np.sqrt(np.mean(r ** 2)))
+    return float(np.sqrt(np.mean(r**2)))
 
 
 def generational_distance_pymoo(F: np.ndarray, reference_front: np.ndarray) -> float:
@@ -79,11 +79,15 @@ def design_grid(space: DesignSpace, shape: tuple[int, int, int]) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
 
 
-def dense_reference_front(objectives: Callable[[np.ndarray], np.ndarray],
-                          constraints: Callable[[np.ndarray], np.ndarray], space: DesignSpace,
-                          shape: tuple[int, int, int] = (1001, 101, 41),
-                          chunk: int = 200_000, densify_rounds: int = 2,
-                          densify_points: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def dense_reference_front(
+    objectives: Callable[[np.ndarray], np.ndarray],
+    constraints: Callable[[np.ndarray], np.ndarray],
+    space: DesignSpace,
+    shape: tuple[int, int, int] = (1001, 101, 41),
+    chunk: int = 200_000,
+    densify_rounds: int = 2,
+    densify_points: int = 8,
+) -> tuple[np.ndarray, np.ndarray]:
     """Non-dominated feasible set of a full factorial grid, densified: (X, F), sorted by f0.
 
     The grid's front is refined ``densify_rounds`` times by evaluating ``densify_points`` designs
@@ -93,7 +97,7 @@ def dense_reference_front(objectives: Callable[[np.ndarray], np.ndarray],
     grid = design_grid(space, shape)
     keep_x, keep_f = [], []
     for start in range(0, len(grid), chunk):
-        xs = grid[start:start + chunk]
+        xs = grid[start : start + chunk]
         fs = objectives(xs)
         feas = np.all(constraints(xs) <= 0.0, axis=1)
         xs, fs = xs[feas], fs[feas]
@@ -120,7 +124,7 @@ def _densify(X, F, objectives, constraints, space, n_between):
     order = np.argsort(F[:, 0])
     Xs = X[order]
     t = np.linspace(0.0, 1.0, n_between + 2)[1:-1]
-    new = (Xs[:-1, None, :] * (1.0 - t)[None, :, None] + Xs[1:, None, :] * t[None, :, None])
+    new = Xs[:-1, None, :] * (1.0 - t)[None, :, None] + Xs[1:, None, :] * t[None, :, None]
     new = np.clip(new.reshape(-1, 3), space.xl, space.xu)
     fn = objectives(new)
     ok = np.all(constraints(new) <= 0.0, axis=1)

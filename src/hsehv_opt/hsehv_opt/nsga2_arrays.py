@@ -69,7 +69,7 @@ def _tournament(F, cv, rank, crowd, n_select: int, rng: np.random.Generator) -> 
     """Binary tournaments (pymoo NSGA-II rules: CV, then dominance, then crowding, then random)."""
     n = len(F)
     reps = int(np.ceil(2 * n_select / n))
-    perm = np.concatenate([rng.permutation(n) for _ in range(reps)])[:2 * n_select]
+    perm = np.concatenate([rng.permutation(n) for _ in range(reps)])[: 2 * n_select]
     a, b = perm[0::2], perm[1::2]
     fa, fb = F[a], F[b]
     a_dom = np.all(fa <= fb, axis=1) & np.any(fa < fb, axis=1)
@@ -85,8 +85,17 @@ def _tournament(F, cv, rank, crowd, n_select: int, rng: np.random.Generator) -> 
 class ArrayNSGA2:
     """Generation-by-generation NSGA-II with ``setup``-free ``step()`` (see module docstring)."""
 
-    def __init__(self, problem: Problem, *, pop_size: int, crossover: float, mutation: float,
-                 sbx_eta: float, pm_eta: float, seed: int) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        *,
+        pop_size: int,
+        crossover: float,
+        mutation: float,
+        sbx_eta: float,
+        pm_eta: float,
+        seed: int,
+    ) -> None:
         self.problem = problem
         self.n = int(pop_size)
         self.pc = float(crossover)
@@ -118,11 +127,19 @@ class ArrayNSGA2:
             eta = np.full((m, 1), self.sbx_eta)
             prob_var = np.full((m, 1), 0.5)
             prob_bin = np.full((m, 1), 0.5)
-            Q[:, do] = cross_sbx(parents[:, do], self.xl, self.xu, eta, prob_var, prob_bin,
-                                 random_state=self.rng)
-        off = Q.reshape(-1, Q.shape[-1])[:self.n]
-        off = mut_pm(off, self.xl, self.xu, np.full(len(off), self.pm_eta),
-                     np.full(len(off), self.pm), False, random_state=self.rng)
+            Q[:, do] = cross_sbx(
+                parents[:, do], self.xl, self.xu, eta, prob_var, prob_bin, random_state=self.rng
+            )
+        off = Q.reshape(-1, Q.shape[-1])[: self.n]
+        off = mut_pm(
+            off,
+            self.xl,
+            self.xu,
+            np.full(len(off), self.pm_eta),
+            np.full(len(off), self.pm),
+            False,
+            random_state=self.rng,
+        )
         return np.clip(off, self.xl, self.xu)
 
     def step(self) -> None:

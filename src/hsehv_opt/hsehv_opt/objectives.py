@@ -25,18 +25,19 @@ from hsehv_sim.steady import steady_peak_to_peak
 OBJECTIVES = ('paper_pp', 'steady_pp', 'iso_max_pp', 'iso_a95')
 OBJECTIVE_NOTES = {
     'paper_pp': 'unweighted max-min of the horizontal acceleration at the mass centre, eq 13 sine '
-                'excitation of rail 1 only, from rest, over [0, duration], sampled every dt, by '
-                'precise integration (hsehv_sim.sine.peak_to_peak_sine), empty car',
+    'excitation of rail 1 only, from rest, over [0, duration], sampled every dt, by '
+    'precise integration (hsehv_sim.sine.peak_to_peak_sine), empty car',
     'steady_pp': 'closed-form peak-to-peak of the periodic steady state (hsehv_sim.steady), empty car',
     'iso_max_pp': 'ISO 18738 maximum peak-to-peak of the Wd-weighted floor acceleration in the '
-                  'constant-speed region of a whole trip (hsehv_sim.trip + hsehv_analysis)',
+    'constant-speed region of a whole trip (hsehv_sim.trip + hsehv_analysis)',
     'iso_a95': 'ISO 18738 A95 of the Wd-weighted floor acceleration in the constant-speed region of '
-               'a whole trip (hsehv_sim.trip + hsehv_analysis)',
+    'a whole trip (hsehv_sim.trip + hsehv_analysis)',
 }
 
 
-def natural_frequencies(x: np.ndarray, space: DesignSpace, *, load: float = 0.0,
-                        coupled: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def natural_frequencies(
+    x: np.ndarray, space: DesignSpace, *, load: float = 0.0, coupled: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """(f1, f2) [Hz] of designs (n, 3) at ``load`` [kg]: eq 17 or coupled eigenfrequencies."""
     x = np.atleast_2d(np.asarray(x, float))
     fixed = space.fixed
@@ -46,8 +47,9 @@ def natural_frequencies(x: np.ndarray, space: DesignSpace, *, load: float = 0.0,
     return frequencies(k, l1, l2, m=fixed.m, J=fixed.J, load=load)
 
 
-def frequency_constraints(x: np.ndarray, space: DesignSpace, *, threshold: float = 2.0,
-                          coupled: bool = False) -> np.ndarray:
+def frequency_constraints(
+    x: np.ndarray, space: DesignSpace, *, threshold: float = 2.0, coupled: bool = False
+) -> np.ndarray:
     """Eq 21 at full load as pymoo inequalities, (n, 2): threshold - f_i <= 0 is feasible."""
     f1, f2 = natural_frequencies(x, space, load=space.fixed.rated_load, coupled=coupled)
     return np.column_stack([threshold - f1, threshold - f2])
@@ -81,8 +83,9 @@ class SimulationSettings:
 class TrueModel:
     """d1 of designs by the simulator (one batch call per array), with an evaluation counter."""
 
-    def __init__(self, space: DesignSpace, objective: str = 'paper_pp',
-                 settings: SimulationSettings | None = None) -> None:
+    def __init__(
+        self, space: DesignSpace, objective: str = 'paper_pp', settings: SimulationSettings | None = None
+    ) -> None:
         if objective not in OBJECTIVES:
             raise InvalidInputError(f'unknown objective {objective!r}; choose one of {OBJECTIVES}')
         self.space = space
@@ -95,13 +98,16 @@ class TrueModel:
         """Description of the d1 definition and its modelling choices."""
         s = self.settings
         f = self.space.fixed
-        extra = (f'; A1 = {f.amplitude:g} m, A2 = {f.amplitude_right:g} m, v = {f.speed:g} m/s, '
-                 f'wavelength = {f.wavelength:g} m')
+        extra = (
+            f'; A1 = {f.amplitude:g} m, A2 = {f.amplitude_right:g} m, v = {f.speed:g} m/s, '
+            f'wavelength = {f.wavelength:g} m'
+        )
         if self.objective.startswith('iso_'):
             extra += f', trip travel = {s.trip_travel:g} m, dt = {s.trip_dt:g} s'
         if self.objective == 'paper_pp':
-            extra += (f', duration = {s.duration:g} s, dt = {s.dt:g} s, start = {s.start}, '
-                      f'point = {s.point:g} m')
+            extra += (
+                f', duration = {s.duration:g} s, dt = {s.dt:g} s, start = {s.start}, point = {s.point:g} m'
+            )
         return OBJECTIVE_NOTES[self.objective] + extra
 
     def d1(self, x: np.ndarray, load: float | np.ndarray = 0.0) -> np.ndarray:
@@ -113,21 +119,44 @@ class TrueModel:
         if np.any(l1 <= 0.0):
             raise InvalidInputError('every design needs L > l2 (l1 = L - l2 > 0)')
         self.evaluations += len(x)
-        common = dict(m=f.m, J=f.J, load=load, speed=f.speed, amplitude=f.amplitude,
-                      amplitude_right=f.amplitude_right, wavelength=f.wavelength,
-                      point=self.settings.point)
+        common = dict(
+            m=f.m,
+            J=f.J,
+            load=load,
+            speed=f.speed,
+            amplitude=f.amplitude,
+            amplitude_right=f.amplitude_right,
+            wavelength=f.wavelength,
+            point=self.settings.point,
+        )
         if self.objective == 'paper_pp':
-            return np.asarray(peak_to_peak_sine(
-                k, c, l1, f.l2, duration=self.settings.duration, dt=self.settings.dt,
-                start=self.settings.start, **common), float)
+            return np.asarray(
+                peak_to_peak_sine(
+                    k,
+                    c,
+                    l1,
+                    f.l2,
+                    duration=self.settings.duration,
+                    dt=self.settings.dt,
+                    start=self.settings.start,
+                    **common,
+                ),
+                float,
+            )
         if self.objective == 'steady_pp':
             return np.asarray(steady_peak_to_peak(k, c, l1, f.l2, **common), float)
         loads = np.broadcast_to(np.asarray(load, float), (len(x),))
         return np.array([self._iso_one(xi, li) for xi, li in zip(x, loads)])
 
     def _iso_one(self, x: np.ndarray, load: float) -> float:
-        return iso_objective(self.space, x, load=load, objective=self.objective, dt=self.settings.trip_dt,
-                             travel=self.settings.trip_travel)
+        return iso_objective(
+            self.space,
+            x,
+            load=load,
+            objective=self.objective,
+            dt=self.settings.trip_dt,
+            travel=self.settings.trip_travel,
+        )
 
 
 def d3_linear_fit(d2: np.ndarray, d3: np.ndarray) -> tuple[float, float, float]:

@@ -30,11 +30,22 @@ def plot_front(result, path: Path) -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
     F = result.front_F
-    ax.plot(result.reference_front[:, 0], result.reference_front[:, 1], '-', color='0.7', lw=3,
-            label='dense reference front')
+    ax.plot(
+        result.reference_front[:, 0],
+        result.reference_front[:, 1],
+        '-',
+        color='0.7',
+        lw=3,
+        label='dense reference front',
+    )
     ax.plot(F[:, 0], F[:, 1], '.', ms=3, label=f'{result.config.algorithm} front ({len(F)})')
-    ax.plot(result.chosen_F[0], result.chosen_F[1], 'r*', ms=14,
-            label=f'chosen (lambda = {result.config.weight:g}, mu = {result.chosen_mu:.3f})')
+    ax.plot(
+        result.chosen_F[0],
+        result.chosen_F[1],
+        'r*',
+        ms=14,
+        label=f'chosen (lambda = {result.config.weight:g}, mu = {result.chosen_mu:.3f})',
+    )
     if np.isfinite(result.chosen_d1_verified):
         ax.plot(result.chosen_d1_verified, result.chosen_F[1], 'kx', ms=10, label='chosen, true d1')
     ax.set_xlabel('d1 peak-to-peak acceleration [m/s$^2$]')
@@ -75,5 +86,8 @@ def plot_all(result, directory: str | Path) -> list[Path]:
     """Write front.png, surrogate.png and convergence.png into ``directory``."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
-    return [plot_front(result, d / 'front.png'), plot_surrogate(result, d / 'surrogate.png'),
-            plot_convergence(result, d / 'convergence.png')]
+    return [
+        plot_front(result, d / 'front.png'),
+        plot_surrogate(result, d / 'surrogate.png'),
+        plot_convergence(result, d / 'convergence.png'),
+    ]

@@ -24,9 +24,17 @@ class DesignProblem(Problem):
     objectives pymoo sees (decomposition methods need comparable ranges); :meth:`unscale` undoes it.
     """
 
-    def __init__(self, space: DesignSpace, d1: Callable[[np.ndarray], np.ndarray], *,
-                 use_d3: bool = False, coupled: bool = False, threshold: float = 2.0,
-                 penalty: float = 0.0, objective_scale: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        space: DesignSpace,
+        d1: Callable[[np.ndarray], np.ndarray],
+        *,
+        use_d3: bool = False,
+        coupled: bool = False,
+        threshold: float = 2.0,
+        penalty: float = 0.0,
+        objective_scale: np.ndarray | None = None,
+    ) -> None:
         self.space = space
         self.d1_fn = d1
         self.use_d3 = use_d3
@@ -34,9 +42,14 @@ class DesignProblem(Problem):
         self.threshold = threshold
         self.penalty = penalty
         self.objective_scale = None if objective_scale is None else np.asarray(objective_scale, float)
-        super().__init__(n_var=3, n_obj=3 if use_d3 else 2,
-                         n_ieq_constr=0 if penalty > 0 else 2,
-                         xl=space.xl, xu=space.xu, vtype=float)
+        super().__init__(
+            n_var=3,
+            n_obj=3 if use_d3 else 2,
+            n_ieq_constr=0 if penalty > 0 else 2,
+            xl=space.xl,
+            xu=space.xu,
+            vtype=float,
+        )
 
     def objectives(self, x: np.ndarray) -> np.ndarray:
         """Objective matrix (n, n_obj) of designs (n, 3)."""

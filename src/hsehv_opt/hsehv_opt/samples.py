@@ -19,13 +19,16 @@ def read_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
         text = p.read_text()
     except OSError as exc:
         raise InvalidSamplesError(f'cannot read samples {p}: {exc.strerror or exc}') from exc
-    reader = csv.DictReader(line for line in text.splitlines() if line.strip()
-                            and not line.lstrip().startswith('#'))
+    reader = csv.DictReader(
+        line for line in text.splitlines() if line.strip() and not line.lstrip().startswith('#')
+    )
     header = [h.strip() for h in (reader.fieldnames or [])]
     missing = [c for c in COLUMNS if c not in header]
     if missing:
-        raise InvalidSamplesError(f"samples {p} lack column(s) {', '.join(missing)}; need header "
-                                  f"{','.join(COLUMNS)} (SI: N/m, N s/m, m, m/s^2)")
+        raise InvalidSamplesError(
+            f'samples {p} lack column(s) {", ".join(missing)}; need header '
+            f'{",".join(COLUMNS)} (SI: N/m, N s/m, m, m/s^2)'
+        )
     rows = []
     for i, row in enumerate(reader, start=2):
         row = {k.strip(): v for k, v in row.items() if k is not None}
@@ -39,8 +42,7 @@ def read_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if len(arr) < 10:
         raise InvalidSamplesError(f'samples {p} hold {len(arr)} rows; a full quadratic needs >= 10')
     if np.any(arr[:, 0] < 1e3):
-        raise InvalidSamplesError(f'samples {p}: k must be in N/m (SI); values below 1000 look '
-                                  'like kN/m')
+        raise InvalidSamplesError(f'samples {p}: k must be in N/m (SI); values below 1000 look like kN/m')
     return arr[:, :3], arr[:, 3]
 
 

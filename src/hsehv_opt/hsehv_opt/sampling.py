@@ -9,8 +9,9 @@ from hsehv_opt.errors import InvalidInputError
 from hsehv_opt.space import DesignSpace
 
 
-def latin_hypercube(space: DesignSpace, n: int, seed: int | np.random.Generator | None = 0,
-                    *, scramble: bool = True) -> np.ndarray:
+def latin_hypercube(
+    space: DesignSpace, n: int, seed: int | np.random.Generator | None = 0, *, scramble: bool = True
+) -> np.ndarray:
     """``n`` LHS designs in SI units, shape (n, 3), one sample per stratum of every variable."""
     if int(n) != n or n < 1:
         raise InvalidInputError(f'sample count must be a positive integer, got {n!r}')
@@ -18,13 +19,13 @@ def latin_hypercube(space: DesignSpace, n: int, seed: int | np.random.Generator 
     return space.from_unit(sampler.random(int(n)))
 
 
-def train_test_designs(space: DesignSpace, n_train: int, n_test: int,
-                       seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def train_test_designs(
+    space: DesignSpace, n_train: int, n_test: int, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """Two independent Latin hypercubes (training, test) drawn from child seeds of ``seed``."""
     s_train, s_test = np.random.SeedSequence(int(seed)).spawn(2)
     train = latin_hypercube(space, n_train, np.random.default_rng(s_train))
-    test = (latin_hypercube(space, n_test, np.random.default_rng(s_test)) if n_test > 0
-            else np.empty((0, 3)))
+    test = latin_hypercube(space, n_test, np.random.default_rng(s_test)) if n_test > 0 else np.empty((0, 3))
     return train, test
 
 

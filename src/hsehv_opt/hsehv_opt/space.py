@@ -74,23 +74,26 @@ class DesignSpace:
         # the bounds: three finite values each, lower < upper, k, c > 0, L > l2
         if len(self.lower) != 3 or len(self.upper) != 3:
             raise InvalidDesignSpaceError(
-                f'bounds need 3 values (k, c, L), got {len(self.lower)} and {len(self.upper)}')
+                f'bounds need 3 values (k, c, L), got {len(self.lower)} and {len(self.upper)}'
+            )
         lo, hi = np.array(self.lower), np.array(self.upper)
         for i, name in enumerate(VARIABLES):
             if not (np.isfinite(lo[i]) and np.isfinite(hi[i])):
-                raise InvalidDesignSpaceError(f'bounds of {name} must be finite, got '
-                                              f'[{lo[i]!r}, {hi[i]!r}]')
+                raise InvalidDesignSpaceError(f'bounds of {name} must be finite, got [{lo[i]!r}, {hi[i]!r}]')
             if lo[i] > hi[i]:
-                raise InvalidDesignSpaceError(f'bounds of {name} are reversed: lower {lo[i]:g} > '
-                                              f'upper {hi[i]:g} {SI_UNITS[i]}')
+                raise InvalidDesignSpaceError(
+                    f'bounds of {name} are reversed: lower {lo[i]:g} > upper {hi[i]:g} {SI_UNITS[i]}'
+                )
             if lo[i] == hi[i]:
-                raise InvalidDesignSpaceError(f'bounds of {name} are empty: lower = upper = '
-                                              f'{lo[i]:g} {SI_UNITS[i]}')
+                raise InvalidDesignSpaceError(
+                    f'bounds of {name} are empty: lower = upper = {lo[i]:g} {SI_UNITS[i]}'
+                )
         if lo[0] <= 0.0 or lo[1] <= 0.0:
             raise InvalidDesignSpaceError('k and c must be > 0 over the whole design space')
         if lo[2] <= self.fixed.l2:
             raise InvalidDesignSpaceError(
-                f'L lower bound {lo[2]:g} m must exceed l2 = {self.fixed.l2:g} m (l1 = L - l2 > 0)')
+                f'L lower bound {lo[2]:g} m must exceed l2 = {self.fixed.l2:g} m (l1 = L - l2 > 0)'
+            )
 
     @property
     def xl(self) -> np.ndarray:

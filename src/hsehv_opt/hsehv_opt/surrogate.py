@@ -28,8 +28,7 @@ from hsehv_opt.space import PAPER_UNIT_SCALE, check_designs
 #: Term names in eq 31's order (x1 = k, x2 = c, x3 = L).
 TERM_NAMES: tuple[str, ...] = ('k^2', 'c^2', 'L^2', 'k*c', 'k*L', 'c*L', 'k', 'c', 'L', '1')
 #: Same terms with the paper's x1, x2, x3 notation.
-PAPER_TERM_NAMES: tuple[str, ...] = ('x1^2', 'x2^2', 'x3^2', 'x1*x2', 'x1*x3', 'x2*x3',
-                                     'x1', 'x2', 'x3', '1')
+PAPER_TERM_NAMES: tuple[str, ...] = ('x1^2', 'x2^2', 'x3^2', 'x1*x2', 'x1*x3', 'x2*x3', 'x1', 'x2', 'x3', '1')
 _PAIRS = ((0, 1), (0, 2), (1, 2))
 RBF_NUGGET = 1e-10
 SIGMA_GRID = np.geomspace(0.03, 1.5, 40)
@@ -65,8 +64,9 @@ class Scaler:
     log: tuple[bool, bool, bool] = (False, False, False)
 
     @classmethod
-    def from_bounds(cls, lower: Sequence[float], upper: Sequence[float],
-                    log: Sequence[bool] | None = None) -> Scaler:
+    def from_bounds(
+        cls, lower: Sequence[float], upper: Sequence[float], log: Sequence[bool] | None = None
+    ) -> Scaler:
         lo, hi = np.asarray(lower, float), np.asarray(upper, float)
         if np.any(hi <= lo):
             raise SurrogateError('scaling box has an empty or reversed side')
@@ -106,8 +106,9 @@ class Scaler:
         return tuple(sq + pairs + names + ['1'])
 
 
-def coefficients_in_basis(beta: np.ndarray, scaler: Scaler,
-                          basis_scale: np.ndarray | None = None) -> np.ndarray:
+def coefficients_in_basis(
+    beta: np.ndarray, scaler: Scaler, basis_scale: np.ndarray | None = None
+) -> np.ndarray:
     """Convert scaled-variable coefficients to the basis z = x * basis_scale (x in SI), exactly.
 
     With s = D (z - z0), f = b0 + g.s + s^T Q s becomes const + (D g - 2 A z0).z + z^T A z,
@@ -235,9 +236,17 @@ class Surrogate:
     rbf: GaussianRBF | None = None
 
     @classmethod
-    def fit(cls, x: np.ndarray, y: np.ndarray, *, lower: Sequence[float] | None = None,
-            upper: Sequence[float] | None = None, rbf: bool = False,
-            sigma: float | str = 'loocv', log: Sequence[bool] | None = None) -> Surrogate:
+    def fit(
+        cls,
+        x: np.ndarray,
+        y: np.ndarray,
+        *,
+        lower: Sequence[float] | None = None,
+        upper: Sequence[float] | None = None,
+        rbf: bool = False,
+        sigma: float | str = 'loocv',
+        log: Sequence[bool] | None = None,
+    ) -> Surrogate:
         """Fit to designs ``x`` (SI) and responses ``y``; scale over [lower, upper] or the data range
         (``log``: variables that enter through their logarithm)."""
         x = check_designs(x)
@@ -309,11 +318,21 @@ class RefineResult:
 SURROGATE_KINDS = ('rsm', 'rsm_rbf', 'auto')
 
 
-def refine_surrogate(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray,
-                     y_test: np.ndarray, *, lower: Sequence[float], upper: Sequence[float],
-                     kind: str = 'auto', r2_threshold: float = 0.99, max_iterations: int = 3,
-                     add_samples: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
-                     sigma: float | str = 'loocv', log: Sequence[bool] | None = None) -> RefineResult:
+def refine_surrogate(
+    x_train: np.ndarray,
+    y_train: np.ndarray,
+    x_test: np.ndarray,
+    y_test: np.ndarray,
+    *,
+    lower: Sequence[float],
+    upper: Sequence[float],
+    kind: str = 'auto',
+    r2_threshold: float = 0.99,
+    max_iterations: int = 3,
+    add_samples: Callable[[int], tuple[np.ndarray, np.ndarray]] | None = None,
+    sigma: float | str = 'loocv',
+    log: Sequence[bool] | None = None,
+) -> RefineResult:
     """The paper's Steps 3-7: fit, test R^2, add the RBF correction (``auto``) or samples until
     the test R^2 reaches ``r2_threshold`` or ``max_iterations`` sample additions were made.
 

@@ -31,10 +31,13 @@ def load_sweep(model: TrueModel, x: np.ndarray, loads: Sequence[float]) -> list[
     d1 = model.d1(xs, load=loads)
     rows = []
     for i, load in enumerate(loads):
-        fd = natural_frequencies(xs[i:i + 1], model.space, load=float(load), coupled=False)
-        fc = natural_frequencies(xs[i:i + 1], model.space, load=float(load), coupled=True)
-        rows.append(LoadCase(float(load), float(d1[i]), float(fd[0][0]), float(fd[1][0]),
-                             float(fc[0][0]), float(fc[1][0])))
+        fd = natural_frequencies(xs[i : i + 1], model.space, load=float(load), coupled=False)
+        fc = natural_frequencies(xs[i : i + 1], model.space, load=float(load), coupled=True)
+        rows.append(
+            LoadCase(
+                float(load), float(d1[i]), float(fd[0][0]), float(fd[1][0]), float(fc[0][0]), float(fc[1][0])
+            )
+        )
     return rows
 
 

@@ -76,8 +76,9 @@ def run(
 
     ``startup_errors``: further exception types that mean bad configuration (exit 2, one line).
     """
-    _end(_run(factory, name=name, args=args, executor_factory=executor_factory,
-              startup_errors=startup_errors))
+    _end(
+        _run(factory, name=name, args=args, executor_factory=executor_factory, startup_errors=startup_errors)
+    )
 
 
 def _end(code: int) -> NoReturn:

@@ -28,8 +28,9 @@ def share_file(package: str, relative: str) -> Path:
     return package_file(package, relative)
 
 
-def check_readable(path: str | os.PathLike[str], *, allowed_dirs: Sequence[str] = (),
-                   directories: bool = False) -> Path:
+def check_readable(
+    path: str | os.PathLike[str], *, allowed_dirs: Sequence[str] = (), directories: bool = False
+) -> Path:
     """The resolved ``path`` if it may be read, else :class:`PathRefused` with the reason.
 
     ``allowed_dirs``: when not empty, the path must resolve inside one of them.
@@ -52,8 +53,9 @@ def check_readable(path: str | os.PathLike[str], *, allowed_dirs: Sequence[str] 
     return resolved
 
 
-def check_writable(path: str | os.PathLike[str], *, allowed_dirs: Sequence[str],
-                   overwrite: bool = False) -> Path:
+def check_writable(
+    path: str | os.PathLike[str], *, allowed_dirs: Sequence[str], overwrite: bool = False
+) -> Path:
     """The resolved ``path`` if a regular file may be written there, else :class:`PathRefused`.
 
     Writing is allowed only inside ``allowed_dirs`` (none: every path is refused), after ``..`` and
@@ -82,4 +84,3 @@ def open_new(path: Path, *, overwrite: bool = False, newline: str | None = None)
     flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | (os.O_TRUNC if overwrite else os.O_EXCL)
     fd = os.open(path, flags, 0o644)
     return open(fd, 'w', newline=newline)  # the caller closes it
-

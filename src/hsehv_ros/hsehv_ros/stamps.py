@@ -20,5 +20,3 @@ def from_ns(ns: int) -> Time:
 def to_ns(stamp: Time) -> int:
     """Integer nanoseconds of a stamp."""
     return stamp.sec * NS_PER_S + stamp.nanosec
-
-

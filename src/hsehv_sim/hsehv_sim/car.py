@@ -84,8 +84,15 @@ class CarParameters:
 
     def as_dict(self) -> dict[str, float]:
         """Plain dict of the fields, SI units."""
-        return {'m': self.m, 'J': self.J, 'k': self.k, 'c': self.c, 'l1': self.l1, 'l2': self.l2,
-                'load': self.load}
+        return {
+            'm': self.m,
+            'J': self.J,
+            'k': self.k,
+            'c': self.c,
+            'l1': self.l1,
+            'l2': self.l2,
+            'load': self.load,
+        }
 
 
 def geometry_matrix(l1, l2) -> np.ndarray:
@@ -97,7 +104,7 @@ def geometry_matrix(l1, l2) -> np.ndarray:
     g[..., 0, 0] = 4.0
     g[..., 0, 1] = off
     g[..., 1, 0] = off
-    g[..., 1, 1] = 2.0 * (l1 ** 2 + l2 ** 2)
+    g[..., 1, 1] = 2.0 * (l1**2 + l2**2)
     return g
 
 

@@ -215,8 +215,9 @@ def _print_evaluate(res: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad input)."""
-    parser = OneLineParser(prog='python -m hsehv_sim',
-                           description='hsehv simulator: the 2-DOF elevator car model.')
+    parser = OneLineParser(
+        prog='python -m hsehv_sim', description='hsehv simulator: the 2-DOF elevator car model.'
+    )
     sub = parser.add_subparsers(dest='command', required=True, parser_class=OneLineParser)
     _add_evaluate(sub)
     rep = sub.add_parser('reproduce', help="the paper's numbers beside ours (Markdown report)")

@@ -56,8 +56,13 @@ def damped_modes(car: CarParameters) -> list[Mode]:
     modes = []
     for value in lam:
         wn = abs(value)
-        modes.append(Mode(undamped_hz=wn / (2 * np.pi), damped_hz=abs(value.imag) / (2 * np.pi),
-                          damping_ratio=-value.real / wn))
+        modes.append(
+            Mode(
+                undamped_hz=wn / (2 * np.pi),
+                damped_hz=abs(value.imag) / (2 * np.pi),
+                damping_ratio=-value.real / wn,
+            )
+        )
     return modes
 
 
@@ -72,5 +77,5 @@ def frequency_report(car: CarParameters) -> dict[str, object]:
         'damped': [m.damped_hz for m in modes],
         'damping_ratio': [m.damping_ratio for m in modes],
         'note': 'decoupled: paper eq 17 (coupling term K12 neglected); coupled: undamped eigenfrequencies '
-                'of K - w^2 M; damped: imaginary parts of the state-matrix eigenvalues',
+        'of K - w^2 M; damped: imaginary parts of the state-matrix eigenvalues',
     }

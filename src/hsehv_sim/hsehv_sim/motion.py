@@ -102,8 +102,17 @@ class JerkLimitedTrip:
         object.__setattr__(self, '_accel_time', 2 * tj + ta)
         cruise = max(0.0, (self.travel - 2 * dist) / v)
         # (duration, jerk) pieces; the motion state is integrated exactly piece by piece.
-        pieces = [(self.dwell, 0.0), (tj, j), (ta, 0.0), (tj, -j), (cruise, 0.0),
-                  (tj, -j), (ta, 0.0), (tj, j), (self.dwell, 0.0)]
+        pieces = [
+            (self.dwell, 0.0),
+            (tj, j),
+            (ta, 0.0),
+            (tj, -j),
+            (cruise, 0.0),
+            (tj, -j),
+            (ta, 0.0),
+            (tj, j),
+            (self.dwell, 0.0),
+        ]
         return tuple((d, jj) for d, jj in pieces if d > 0.0)
 
     @property
@@ -128,10 +137,10 @@ class JerkLimitedTrip:
             mask = (t >= t_start) & (t < t_start + duration)
             tau = t[mask] - t_start
             a[mask] = a0 + jerk * tau
-            v[mask] = v0 + a0 * tau + 0.5 * jerk * tau ** 2
-            h[mask] = h0 + v0 * tau + 0.5 * a0 * tau ** 2 + jerk * tau ** 3 / 6.0
-            h0 = h0 + v0 * duration + 0.5 * a0 * duration ** 2 + jerk * duration ** 3 / 6.0
-            v0 = v0 + a0 * duration + 0.5 * jerk * duration ** 2
+            v[mask] = v0 + a0 * tau + 0.5 * jerk * tau**2
+            h[mask] = h0 + v0 * tau + 0.5 * a0 * tau**2 + jerk * tau**3 / 6.0
+            h0 = h0 + v0 * duration + 0.5 * a0 * duration**2 + jerk * duration**3 / 6.0
+            v0 = v0 + a0 * duration + 0.5 * jerk * duration**2
             a0 = a0 + jerk * duration
             t_start += duration
         after = t >= t_start

@@ -23,7 +23,7 @@ TAYLOR_ORDER = 4
 
 def expm_increment(a: np.ndarray, doublings: int = DEFAULT_DOUBLINGS) -> np.ndarray:
     """``exp(a) - I`` by the 2^N algorithm; ``a`` is ``(..., n, n)`` (already multiplied by dt)."""
-    ta = np.asarray(a, dtype=float) / float(2 ** doublings)
+    ta = np.asarray(a, dtype=float) / float(2**doublings)
     term = ta.copy()
     inc = ta.copy()
     for order in range(2, TAYLOR_ORDER + 1):
@@ -71,8 +71,15 @@ class StreamingIntegrator:
     call with all samples.
     """
 
-    def __init__(self, h: np.ndarray, dt: float, *, z0: np.ndarray | None = None,
-                 doublings: int = DEFAULT_DOUBLINGS, start: str = 'rest') -> None:
+    def __init__(
+        self,
+        h: np.ndarray,
+        dt: float,
+        *,
+        z0: np.ndarray | None = None,
+        doublings: int = DEFAULT_DOUBLINGS,
+        start: str = 'rest',
+    ) -> None:
         if start not in ('rest', 'equilibrium'):
             raise ValueError(f"start must be 'rest' or 'equilibrium', got {start!r}")
         self.start = start
@@ -83,8 +90,9 @@ class StreamingIntegrator:
         self.r: np.ndarray | None = None
         self.steps = 0
 
-    def push(self, r: np.ndarray, skipped: int = 0,
-             held: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def push(
+        self, r: np.ndarray, skipped: int = 0, held: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Advance through the samples whose loads are the rows of ``r`` (m, n).
 
         ``skipped`` samples missing before ``r[0]`` are bridged by one step of ``(skipped + 1) dt``
@@ -118,7 +126,7 @@ class StreamingIntegrator:
             first = 1
             self.steps += skipped + 1
         if first < m:
-            loads = np.concatenate([r[first - 1:first] if first else self.r[None, :], r[first:]])
+            loads = np.concatenate([r[first - 1 : first] if first else self.r[None, :], r[first:]])
             b = -(np.diff(loads, axis=0) / st.dt) @ st.h_inv.T
             forcing = (b - loads[:-1]) @ st.f_matrix.T + b * st.dt
             if held is not None:

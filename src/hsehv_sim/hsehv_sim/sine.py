@@ -45,12 +45,18 @@ class SineSystem:
 
     def part(self, index: slice) -> SineSystem:
         """The designs ``index`` of this system."""
-        return SineSystem(h=self.h[index], zp=self.zp[index], acc=self.acc[index],
-                          acc_row=self.acc_row[index], omega=self.omega)
+        return SineSystem(
+            h=self.h[index],
+            zp=self.zp[index],
+            acc=self.acc[index],
+            acc_row=self.acc_row[index],
+            omega=self.omega,
+        )
 
 
-def check_case(speed: float, wavelength: float, duration: float | None = None,
-               dt: float | None = None) -> None:
+def check_case(
+    speed: float, wavelength: float, duration: float | None = None, dt: float | None = None
+) -> None:
     """Raise InvalidParameterError for a non-physical excitation or time grid."""
     if not np.isfinite(speed) or speed == 0.0:
         raise InvalidParameterError(f'speed must be finite and non-zero, got {speed!r}')
@@ -65,8 +71,15 @@ def check_case(speed: float, wavelength: float, duration: float | None = None,
 def check_car_arrays(k, c, l1, l2, *, m, J, load=0.0) -> None:
     """Raise InvalidParameterError unless every broadcast design is physical (the checks of
     :class:`~hsehv_sim.car.CarParameters`, elementwise)."""
-    for name, value, strict in (('m', m, True), ('J', J, True), ('k', k, True), ('c', c, False),
-                                ('l1', l1, True), ('l2', l2, True), ('load', load, False)):
+    for name, value, strict in (
+        ('m', m, True),
+        ('J', J, True),
+        ('k', k, True),
+        ('c', c, False),
+        ('l1', l1, True),
+        ('l2', l2, True),
+        ('load', load, False),
+    ):
         v = np.asarray(value, dtype=float)
         if not np.all(np.isfinite(v)):
             raise InvalidParameterError(f'{name} must be finite')
@@ -83,8 +96,9 @@ def dynamic_stiffness_solve(a00, a01, a11, q0, q1) -> tuple[np.ndarray, np.ndarr
     return (a11 * q0 - a01 * q1) / det, (a00 * q1 - a01 * q0) / det
 
 
-def sine_system(k, c, l1, l2, *, m, J, load=0.0, speed, amplitude, amplitude_right=0.0,
-                wavelength, point=0.0) -> tuple[SineSystem, tuple[int, ...]]:
+def sine_system(
+    k, c, l1, l2, *, m, J, load=0.0, speed, amplitude, amplitude_right=0.0, wavelength, point=0.0
+) -> tuple[SineSystem, tuple[int, ...]]:
     """Build the flat system of all broadcast designs; returns it with the designs' shape."""
     check_car_arrays(k, c, l1, l2, m=m, J=J, load=load)
     check_case(speed, wavelength)
@@ -97,18 +111,33 @@ def sine_system(k, c, l1, l2, *, m, J, load=0.0, speed, amplitude, amplitude_rig
     kappa = 2.0 * np.pi / wavelength
     omega = kappa * speed
     lead = np.exp(1j * kappa * L)
-    u = np.stack([amplitude * lead, np.full_like(lead, amplitude),
-                  amplitude_right * lead, np.full_like(lead, amplitude_right)], axis=-1)
+    u = np.stack(
+        [
+            amplitude * lead,
+            np.full_like(lead, amplitude),
+            amplitude_right * lead,
+            np.full_like(lead, amplitude_right),
+        ],
+        axis=-1,
+    )
     # Generalised force amplitude Q = B (k + i w c) U and the 2 x 2 dynamic stiffness solved in
     # closed form: X = (K - w^2 M + i w C)^-1 Q, zp = Im([X, i w X] e^{i w t}).
     q = np.einsum('dij,dj->di', B, u) * (kk + 1j * omega * cc)[:, None]
     mass = np.stack([1.0 / minv[:, 0, 0], 1.0 / minv[:, 1, 1]], axis=-1)
     a = K + 1j * omega * C
-    x = np.stack(dynamic_stiffness_solve(a[:, 0, 0] - omega ** 2 * mass[:, 0], a[:, 0, 1],
-                                         a[:, 1, 1] - omega ** 2 * mass[:, 1], q[:, 0], q[:, 1]), axis=-1)
+    x = np.stack(
+        dynamic_stiffness_solve(
+            a[:, 0, 0] - omega**2 * mass[:, 0],
+            a[:, 0, 1],
+            a[:, 1, 1] - omega**2 * mass[:, 1],
+            q[:, 0],
+            q[:, 1],
+        ),
+        axis=-1,
+    )
     z = np.concatenate([x, 1j * omega * x], axis=-1)
     row = np.broadcast_to(point_row(point), (h.shape[0], 2))
-    acc = -omega ** 2 * np.einsum('dj,dj->d', row, x)
+    acc = -(omega**2) * np.einsum('dj,dj->d', row, x)
     acc_row = np.einsum('dj,dji->di', row, h[:, 2:, :])
     return SineSystem(h=h, zp=z, acc=acc, acc_row=acc_row, omega=omega), shape
 
@@ -137,8 +166,9 @@ def _block_powers(t_matrix: np.ndarray, rows: np.ndarray, block: int) -> tuple[n
     return powers, np.linalg.matrix_power(t_matrix, block)
 
 
-def _block_starts(t_block: np.ndarray, e0: np.ndarray, n_samples: int,
-                  block: int) -> Iterator[tuple[int, int, np.ndarray]]:
+def _block_starts(
+    t_block: np.ndarray, e0: np.ndarray, n_samples: int, block: int
+) -> Iterator[tuple[int, int, np.ndarray]]:
     """Yield (first sample, samples in the block, free state e[first] (D, 4)) block by block."""
     e = e0
     for first in range(0, n_samples, block):
@@ -146,8 +176,9 @@ def _block_starts(t_block: np.ndarray, e0: np.ndarray, n_samples: int,
         e = np.einsum('dij,dj->di', t_block, e)
 
 
-def _acceleration_blocks(system: SineSystem, e0: np.ndarray, n_samples: int,
-                         dt: float) -> Iterator[tuple[int, np.ndarray]]:
+def _acceleration_blocks(
+    system: SineSystem, e0: np.ndarray, n_samples: int, dt: float
+) -> Iterator[tuple[int, np.ndarray]]:
     """Yield (first sample index, acceleration (D, b)) block by block, exactly as the PIM recurrence.
 
     z[n] = zp(t[n]) + T^n e0; the free part is advanced a block at a time with the powers of the
@@ -176,16 +207,43 @@ def _acceleration_blocks(system: SineSystem, e0: np.ndarray, n_samples: int,
         yield first, np.matmul(gen[:, :b], state)[..., 0]
 
 
-def peak_to_peak_sine(k, c, l1, l2, *, m=KLK2.m, J=KLK2.J, load=0.0, speed=7.0, amplitude=1.0e-3,
-                      amplitude_right=0.0, wavelength=5.0, duration=10.0, dt=1.0e-3, start='rest',
-                      point=0.0) -> np.ndarray:
+def peak_to_peak_sine(
+    k,
+    c,
+    l1,
+    l2,
+    *,
+    m=KLK2.m,
+    J=KLK2.J,
+    load=0.0,
+    speed=7.0,
+    amplitude=1.0e-3,
+    amplitude_right=0.0,
+    wavelength=5.0,
+    duration=10.0,
+    dt=1.0e-3,
+    start='rest',
+    point=0.0,
+) -> np.ndarray:
     """Max minus min of the horizontal acceleration [m/s^2] at ``point`` m above the mass centre,
     sampled every ``dt`` on [0, duration], for every broadcast design (vectorised precise integration).
     """
     check_case(speed, wavelength, duration, dt)
     n_samples = int(round(duration / dt)) + 1
-    system, shape = sine_system(k, c, l1, l2, m=m, J=J, load=load, speed=speed, amplitude=amplitude,
-                                amplitude_right=amplitude_right, wavelength=wavelength, point=point)
+    system, shape = sine_system(
+        k,
+        c,
+        l1,
+        l2,
+        m=m,
+        J=J,
+        load=load,
+        speed=speed,
+        amplitude=amplitude,
+        amplitude_right=amplitude_right,
+        wavelength=wavelength,
+        point=point,
+    )
     e0 = _initial_offset(system, start)
     out = np.empty(system.h.shape[0])
     for lo in range(0, out.size, CHUNK):
@@ -218,13 +276,34 @@ class SineResponse:
     """Excitation circular frequency [rad/s]."""
 
 
-def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_right=0.0,
-                  wavelength=5.0, duration=10.0, dt=1.0e-3, start='rest', point=0.0) -> SineResponse:
+def sine_response(
+    car: CarParameters,
+    *,
+    speed=7.0,
+    amplitude=1.0e-3,
+    amplitude_right=0.0,
+    wavelength=5.0,
+    duration=10.0,
+    dt=1.0e-3,
+    start='rest',
+    point=0.0,
+) -> SineResponse:
     """Whole time history of one design by precise integration with the exact particular solution."""
     check_case(speed, wavelength, duration, dt)
-    system, _ = sine_system(car.k, car.c, car.l1, car.l2, m=car.m, J=car.J, load=car.load,
-                            speed=speed, amplitude=amplitude, amplitude_right=amplitude_right,
-                            wavelength=wavelength, point=point)
+    system, _ = sine_system(
+        car.k,
+        car.c,
+        car.l1,
+        car.l2,
+        m=car.m,
+        J=car.J,
+        load=car.load,
+        speed=speed,
+        amplitude=amplitude,
+        amplitude_right=amplitude_right,
+        wavelength=wavelength,
+        point=point,
+    )
     n = int(round(duration / dt)) + 1
     t = np.arange(n) * dt
     zc = system.zp[0]
@@ -236,7 +315,7 @@ def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_
     powers, t_block = _block_powers(t_matrix, np.eye(4)[None], block)
     state = np.empty((n, 4))
     for first, b, free in _block_starts(t_block, _initial_offset(system, start), n, block):
-        state[first:first + b] = zp[first:first + b] + powers[0, :b] @ free[0]
+        state[first : first + b] = zp[first : first + b] + powers[0, :b] @ free[0]
     # Accelerations from the equation of motion: z' = H z + r, r the sinusoidal load.
     phasor = np.exp(1j * system.omega * t)[:, None]
     rp = np.imag((1j * system.omega * zc - system.h[0] @ zc)[None, :] * phasor)
@@ -245,7 +324,20 @@ def sine_response(car: CarParameters, *, speed=7.0, amplitude=1.0e-3, amplitude_
     kappa = 2.0 * np.pi / wavelength
     low = speed * t
     up = low + car.L
-    exc = np.stack([amplitude * np.sin(kappa * up), amplitude * np.sin(kappa * low),
-                    amplitude_right * np.sin(kappa * up), amplitude_right * np.sin(kappa * low)], axis=-1)
-    return SineResponse(t=t, state=state, acceleration=deriv[:, 2:], point_acceleration=deriv[:, 2:] @ row,
-                        excitation=exc, omega=system.omega)
+    exc = np.stack(
+        [
+            amplitude * np.sin(kappa * up),
+            amplitude * np.sin(kappa * low),
+            amplitude_right * np.sin(kappa * up),
+            amplitude_right * np.sin(kappa * low),
+        ],
+        axis=-1,
+    )
+    return SineResponse(
+        t=t,
+        state=state,
+        acceleration=deriv[:, 2:],
+        point_acceleration=deriv[:, 2:] @ row,
+        excitation=exc,
+        omega=system.omega,
+    )

@@ -13,8 +13,9 @@ from .car import CarParameters, geometry_matrix, shoe_input_matrix
 
 def design_arrays(k, c, l1, l2, *, m, J, load=0.0):
     """Broadcast design parameters to one shape; returns (shape, M^-1 (..,2,2), K, C, B)."""
-    k, c, l1, l2, m, J, load = np.broadcast_arrays(*(np.asarray(v, dtype=float)
-                                                       for v in (k, c, l1, l2, m, J, load)))
+    k, c, l1, l2, m, J, load = np.broadcast_arrays(
+        *(np.asarray(v, dtype=float) for v in (k, c, l1, l2, m, J, load))
+    )
     g = geometry_matrix(l1, l2)
     minv = np.zeros(m.shape + (2, 2))
     minv[..., 0, 0] = 1.0 / (m + load)

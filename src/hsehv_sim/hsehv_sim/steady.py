@@ -8,8 +8,21 @@ from .car import KLK2
 from .sine import check_car_arrays, check_case, dynamic_stiffness_solve
 
 
-def steady_peak_to_peak(k, c, l1, l2, *, m=KLK2.m, J=KLK2.J, load=0.0, speed=7.0, amplitude=1.0e-3,
-                        amplitude_right=0.0, wavelength=5.0, point=0.0) -> np.ndarray:
+def steady_peak_to_peak(
+    k,
+    c,
+    l1,
+    l2,
+    *,
+    m=KLK2.m,
+    J=KLK2.J,
+    load=0.0,
+    speed=7.0,
+    amplitude=1.0e-3,
+    amplitude_right=0.0,
+    wavelength=5.0,
+    point=0.0,
+) -> np.ndarray:
     """Closed-form steady-state peak-to-peak acceleration ``2 |P|`` [m/s^2] (frequency response).
 
     Elementwise complex arithmetic on the 2 x 2 dynamic stiffness, so millions of designs per second.

@@ -27,8 +27,16 @@ class SampledResponse:
     """Horizontal acceleration at the chosen point [m/s^2], (N,)."""
 
 
-def simulate_sampled(car: CarParameters, u: np.ndarray, u_dot: np.ndarray, dt: float, *, point: float = 0.0,
-                     z0: np.ndarray | None = None, start: str = 'rest') -> SampledResponse:
+def simulate_sampled(
+    car: CarParameters,
+    u: np.ndarray,
+    u_dot: np.ndarray,
+    dt: float,
+    *,
+    point: float = 0.0,
+    z0: np.ndarray | None = None,
+    start: str = 'rest',
+) -> SampledResponse:
     """Integrate under shoe excitation sampled every ``dt`` seconds, from rest (or ``z0``) or, with
     ``start='equilibrium'``, from the static equilibrium under the first sample."""
     u = np.asarray(u, dtype=float)
@@ -42,8 +50,9 @@ def simulate_sampled(car: CarParameters, u: np.ndarray, u_dot: np.ndarray, dt: f
     system = CarSystem(car)
     integrator = StreamingIntegrator(system.h, dt, z0=z0, start=start)
     state, deriv = integrator.push(system.load(u, u_dot))
-    return SampledResponse(state=state, acceleration=deriv[:, 2:],
-                           point_acceleration=deriv[:, 2:] @ point_row(point))
+    return SampledResponse(
+        state=state, acceleration=deriv[:, 2:], point_acceleration=deriv[:, 2:] @ point_row(point)
+    )
 
 
 @dataclass
@@ -73,8 +82,15 @@ class TripResult:
         return self.response.point_acceleration
 
 
-def trip_excitation(rail: RailProfile, motion: ConstantSpeed | JerkLimitedTrip, *, l1: float, l2: float,
-                    dt: float, duration: float | None = None):
+def trip_excitation(
+    rail: RailProfile,
+    motion: ConstantSpeed | JerkLimitedTrip,
+    *,
+    l1: float,
+    l2: float,
+    dt: float,
+    duration: float | None = None,
+):
     """Sample times, motion and shoe excitation of a trip of shoes ``l1`` above and ``l2`` below the
     mass centre [m], sampled every ``dt`` [s] over ``duration`` (default: the motion's) [s].
 
@@ -95,11 +111,26 @@ def trip_excitation(rail: RailProfile, motion: ConstantSpeed | JerkLimitedTrip, 
     return t, height, speed, accel, u, u_dot
 
 
-def simulate_trip(car: CarParameters, *, rail: RailProfile, motion: ConstantSpeed | JerkLimitedTrip,
-                  dt: float = 1.0e-3, point: float = 0.0, start: str = 'equilibrium') -> TripResult:
+def simulate_trip(
+    car: CarParameters,
+    *,
+    rail: RailProfile,
+    motion: ConstantSpeed | JerkLimitedTrip,
+    dt: float = 1.0e-3,
+    point: float = 0.0,
+    start: str = 'equilibrium',
+) -> TripResult:
     """Simulate a whole trip: shoes read the rail at their own heights as the car moves. The car
     starts in static equilibrium on its shoes (``start='equilibrium'``) or at y = theta = 0 ('rest')."""
     t, height, speed, accel, u, u_dot = trip_excitation(rail, motion, l1=car.l1, l2=car.l2, dt=dt)
     response = simulate_sampled(car, u, u_dot, dt, point=point, start=start)
-    return TripResult(t=t, height=height, speed=speed, vertical_acceleration=accel,
-                      displacement=u, velocity=u_dot, response=response, point=point)
+    return TripResult(
+        t=t,
+        height=height,
+        speed=speed,
+        vertical_acceleration=accel,
+        displacement=u,
+        velocity=u_dot,
+        response=response,
+        point=point,
+    )

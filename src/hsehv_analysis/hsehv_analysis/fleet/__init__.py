@@ -34,7 +34,21 @@ from hsehv_analysis.fleet.table import columns, read_table, write_table
 from hsehv_analysis.fleet.task import FleetOptions, analyse_file, analyse_one, run_row
 
 __all__ = [
-    'FileEntry', 'FleetOptions', 'FleetPlan', 'FleetSummary', 'analyse_file', 'analyse_one',
-    'columns', 'date_from_path', 'file_metadata', 'find_recordings', 'lift_from_path', 'main',
-    'plan_fleet', 'read_table', 'run_fleet', 'run_row', 'write_table',
+    'FileEntry',
+    'FleetOptions',
+    'FleetPlan',
+    'FleetSummary',
+    'analyse_file',
+    'analyse_one',
+    'columns',
+    'date_from_path',
+    'file_metadata',
+    'find_recordings',
+    'lift_from_path',
+    'main',
+    'plan_fleet',
+    'read_table',
+    'run_fleet',
+    'run_row',
+    'write_table',
 ]

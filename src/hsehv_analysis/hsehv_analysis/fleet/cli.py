@@ -29,21 +29,36 @@ def parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``python -m hsehv_analysis fleet``."""
     p = OneLineParser(
         prog='python -m hsehv_analysis fleet',
-        description='Analyse every recording under the folders on a Dask cluster into one table.')
+        description='Analyse every recording under the folders on a Dask cluster into one table.',
+    )
     p.add_argument('dirs', nargs='+', metavar='DIR', help='folders to search (or single recordings)')
     p.add_argument('--out', required=True, metavar='TABLE', help='the table: .parquet/.pq or .csv')
     add_cluster_arguments(p)
-    p.add_argument('--memory-limit', default='auto',
-                   help='per local worker, e.g. 2GiB (default: a share of the RAM)')
-    p.add_argument('--allowed-failures', type=int, metavar='K',
-                   help='local cluster: a file is failed after killing K + 1 workers (default: Dask, 3)')
+    p.add_argument(
+        '--memory-limit', default='auto', help='per local worker, e.g. 2GiB (default: a share of the RAM)'
+    )
+    p.add_argument(
+        '--allowed-failures',
+        type=int,
+        metavar='K',
+        help='local cluster: a file is failed after killing K + 1 workers (default: Dask, 3)',
+    )
     p.add_argument('--force', action='store_true', help='analyse every file again')
     p.add_argument('--retry-failed', action='store_true', help='analyse the files that failed before again')
-    p.add_argument('--lift-level', type=int, default=1, metavar='L',
-                   help='lift id = the L-th folder below DIR (0: DIR itself), unless the file names it')
+    p.add_argument(
+        '--lift-level',
+        type=int,
+        default=1,
+        metavar='L',
+        help='lift id = the L-th folder below DIR (0: DIR itself), unless the file names it',
+    )
     p.add_argument('--report', metavar='DIR', help='write the fleet report (figures, report.md) into DIR')
-    p.add_argument('--report-metric', default='y_max_pkpk_m_s2', choices=METRICS,
-                   help='the metric the report ranks lifts by and plots against date')
+    p.add_argument(
+        '--report-metric',
+        default='y_max_pkpk_m_s2',
+        choices=METRICS,
+        help='the metric the report ranks lifts by and plots against date',
+    )
     p.add_argument('--diagnose', action='store_true', help="add the diagnose module's result of each run")
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     p.add_argument('--topic', help='acceleration topic in bags (default: the first found)')
@@ -94,16 +109,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             import importlib.util
 
             if importlib.util.find_spec('hsehv_analysis.diagnosis.diagnose') is None:
-                raise ValueError('--diagnose needs hsehv_analysis.diagnosis.diagnose, '
-                                 'which this installation does not have')
+                raise ValueError(
+                    '--diagnose needs hsehv_analysis.diagnosis.diagnose, '
+                    'which this installation does not have'
+                )
         for d in args.dirs:
             if not Path(d).exists():
                 raise ValueError(f'{d}: no such file or directory')
         options = FleetOptions(
-            analysis=AnalysisOptions(boundaries=BoundaryOptions(mode=args.boundaries, fraction=args.fraction),
-                                     limits=args.limits, gravity=args.gravity),
-            source=SourceOptions(topic=args.topic, sound_topic=args.sound_topic, axes=args.axes,
-                                 stamp=args.stamp),
+            analysis=AnalysisOptions(
+                boundaries=BoundaryOptions(mode=args.boundaries, fraction=args.fraction),
+                limits=args.limits,
+                gravity=args.gravity,
+            ),
+            source=SourceOptions(
+                topic=args.topic, sound_topic=args.sound_topic, axes=args.axes, stamp=args.stamp
+            ),
             diagnose=args.diagnose,
         )
         parse_axes(args.axes)
@@ -112,17 +133,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     t0 = time.perf_counter()
     try:
-        plan = plan_fleet(args.dirs, table, force=args.force, retry_failed=args.retry_failed,
-                          exclude=[args.report] if args.report else ())
-        cluster = (dask_client(args.scheduler, args.workers, memory_limit=args.memory_limit,
-                               allowed_failures=args.allowed_failures, connect_timeout_s=args.connect_timeout)
-                   if plan.todo else contextlib.nullcontext(None))
+        plan = plan_fleet(
+            args.dirs,
+            table,
+            force=args.force,
+            retry_failed=args.retry_failed,
+            exclude=[args.report] if args.report else (),
+        )
+        cluster = (
+            dask_client(
+                args.scheduler,
+                args.workers,
+                memory_limit=args.memory_limit,
+                allowed_failures=args.allowed_failures,
+                connect_timeout_s=args.connect_timeout,
+            )
+            if plan.todo
+            else contextlib.nullcontext(None)
+        )
         with cluster as client:
             if client is not None:
                 for w in check_workers(client, [e.path for e in plan.todo[:3]]):
                     print(f'{prog}: warning: {w}', file=sys.stderr)
-            summary, rows = run_fleet(plan, options=options, client=client, lift_level=args.lift_level,
-                                      progress=not args.quiet)
+            summary, rows = run_fleet(
+                plan, options=options, client=client, lift_level=args.lift_level, progress=not args.quiet
+            )
     except (ConnectionError, RuntimeError, ValueError, OSError) as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -32,9 +32,14 @@ def _file_rows(entry: FileEntry, result: dict[str, Any], lift_level: int) -> lis
         start = date_from_path(entry)
         start_src = 'path' if start is not None else None
     common = {
-        'file': entry.path, 'file_size_bytes': entry.size, 'file_mtime_ns': entry.mtime_ns,
-        'format': result.get('format'), 'lift_id': lift, 'lift_id_source': lift_src,
-        'recording_start_utc': start, 'recording_start_source': start_src,
+        'file': entry.path,
+        'file_size_bytes': entry.size,
+        'file_mtime_ns': entry.mtime_ns,
+        'format': result.get('format'),
+        'lift_id': lift,
+        'lift_id_source': lift_src,
+        'recording_start_utc': start,
+        'recording_start_source': start_src,
         'analysis_s': _num(result.get('seconds')),
     }
     names = columns()
@@ -79,8 +84,14 @@ class FleetPlan:
     kept: list[dict[str, Any]]
 
 
-def plan_fleet(roots: Sequence[Path | str], table: Path | str, *, force: bool = False,
-               retry_failed: bool = False, exclude: Iterable[Path | str] = ()) -> FleetPlan:
+def plan_fleet(
+    roots: Sequence[Path | str],
+    table: Path | str,
+    *,
+    force: bool = False,
+    retry_failed: bool = False,
+    exclude: Iterable[Path | str] = (),
+) -> FleetPlan:
     """Find the recordings and read the table (and the journal of an interrupted run): a file already
     there with the same path, size and mtime is skipped unless ``force`` (or it failed and
     ``retry_failed``). Rows of files not found under ``roots`` are kept."""
@@ -91,7 +102,6 @@ def plan_fleet(roots: Sequence[Path | str], table: Path | str, *, force: bool = 
     done: dict[tuple[str, int, int], str] = {}
     for r in previous:
         done[(r['file'], int(r['file_size_bytes']), int(r['file_mtime_ns']))] = r['status']
-    todo = [e for e in entries
-            if force or e.key not in done or (retry_failed and done[e.key] == 'failed')]
+    todo = [e for e in entries if force or e.key not in done or (retry_failed and done[e.key] == 'failed')]
     redo = {e.path for e in todo}
     return FleetPlan(table, entries, todo, [r for r in previous if r['file'] not in redo])

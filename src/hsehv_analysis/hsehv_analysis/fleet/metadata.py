@@ -52,8 +52,15 @@ def date_from_path(entry: FileEntry) -> dt.datetime | None:
     for part in reversed(parts):
         for m in reversed(list(_DATE_RE.finditer(part))):
             try:
-                return dt.datetime(int(m['y']), int(m['m']), int(m['d']), int(m['H'] or 0), int(m['M'] or 0),
-                                   int(m['S'] or 0), tzinfo=dt.UTC)
+                return dt.datetime(
+                    int(m['y']),
+                    int(m['m']),
+                    int(m['d']),
+                    int(m['H'] or 0),
+                    int(m['M'] or 0),
+                    int(m['S'] or 0),
+                    tzinfo=dt.UTC,
+                )
             except ValueError:
                 continue
     return None

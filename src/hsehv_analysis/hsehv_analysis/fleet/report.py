@@ -72,12 +72,18 @@ def lift_summary(rows: Sequence[dict[str, Any]], metric: str = 'y_max_pkpk_m_s2'
         runs = by_lift.get(lift, [])
         good = [(v, r) for r in runs if r.get('complete') and (v := _value(r, metric)) is not None]
         worst = max(good, key=lambda p: p[0]) if good else (None, {})
-        out.append({
-            'lift_id': lift, 'runs': len(runs), 'complete_runs': len(good),
-            'failed_files': failed.get(lift, 0),
-            'worst': worst[0], 'median': statistics.median(v for v, _ in good) if good else None,
-            'worst_file': worst[1].get('file'), 'worst_date': _when(worst[1]),
-        })
+        out.append(
+            {
+                'lift_id': lift,
+                'runs': len(runs),
+                'complete_runs': len(good),
+                'failed_files': failed.get(lift, 0),
+                'worst': worst[0],
+                'median': statistics.median(v for v, _ in good) if good else None,
+                'worst_file': worst[1].get('file'),
+                'worst_date': _when(worst[1]),
+            }
+        )
     out.sort(key=lambda e: (e['worst'] is None, -(e['worst'] or 0.0), e['lift_id']))
     return out
 
@@ -107,8 +113,13 @@ def plot_distributions(rows: Sequence[dict[str, Any]], directory: Path) -> list[
     for ax, m in zip(axes.flat, metrics):
         comp = [v for r in ok if r.get('complete') and (v := _value(r, m)) is not None]
         inc = [v for r in ok if not r.get('complete') and (v := _value(r, m)) is not None]
-        ax.hist([comp, inc], bins=30, stacked=True, color=['tab:blue', 'tab:orange'],
-                label=[f'complete ({len(comp)})', f'incomplete ({len(inc)})'])
+        ax.hist(
+            [comp, inc],
+            bins=30,
+            stacked=True,
+            color=['tab:blue', 'tab:orange'],
+            label=[f'complete ({len(comp)})', f'incomplete ({len(inc)})'],
+        )
         ax.set_xlabel(_label(m), fontsize=9)
         ax.set_ylabel('runs', fontsize=9)
         if comp:
@@ -118,7 +129,7 @@ def plot_distributions(rows: Sequence[dict[str, Any]], directory: Path) -> list[
         ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
         ax.tick_params(labelsize=8)
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(metrics):]:
+    for ax in list(axes.flat)[len(metrics) :]:
         ax.axis('off')
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f'Fleet: distribution of each metric over {len(ok)} runs', fontsize=11)
@@ -146,8 +157,9 @@ def plot_worst_lifts(lifts: Sequence[dict[str, Any]], metric: str, directory: Pa
     return _save(fig, directory, 'worst_lifts')
 
 
-def plot_trend(rows: Sequence[dict[str, Any]], lifts: Sequence[dict[str, Any]], metric: str,
-               directory: Path) -> list[Path]:
+def plot_trend(
+    rows: Sequence[dict[str, Any]], lifts: Sequence[dict[str, Any]], metric: str, directory: Path
+) -> list[Path]:
     """``metric`` against date, one line per lift, for the worst lifts that have dates."""
     import matplotlib.dates as mdates
     import matplotlib.pyplot as plt
@@ -179,8 +191,9 @@ def plot_trend(rows: Sequence[dict[str, Any]], lifts: Sequence[dict[str, Any]], 
     return _save(fig, directory, 'trend')
 
 
-def write_report(rows: Sequence[dict[str, Any]], directory: Path | str, *,
-                 metric: str = 'y_max_pkpk_m_s2') -> list[Path]:
+def write_report(
+    rows: Sequence[dict[str, Any]], directory: Path | str, *, metric: str = 'y_max_pkpk_m_s2'
+) -> list[Path]:
     """Write the figures, ``lifts.csv`` and ``report.md`` into ``directory``; return the paths."""
     import matplotlib
 
@@ -198,23 +211,46 @@ def write_report(rows: Sequence[dict[str, Any]], directory: Path | str, *,
     unit = LABELS[metric][2]
     with (directory / 'lifts.csv').open('w', newline='', encoding='utf-8') as f:
         w = csv.writer(f)
-        w.writerow(['lift_id', 'runs', 'complete_runs', 'failed_files', f'worst_{unit}', f'median_{unit}',
-                    'worst_file', 'worst_date_utc'])
+        w.writerow(
+            [
+                'lift_id',
+                'runs',
+                'complete_runs',
+                'failed_files',
+                f'worst_{unit}',
+                f'median_{unit}',
+                'worst_file',
+                'worst_date_utc',
+            ]
+        )
         for e in lifts:
-            w.writerow([e['lift_id'], e['runs'], e['complete_runs'], e['failed_files'],
-                        '' if e['worst'] is None else f'{e["worst"]:.6g}',
-                        '' if e['median'] is None else f'{e["median"]:.6g}', e['worst_file'] or '',
-                        e['worst_date'].isoformat() if e['worst_date'] else ''])
+            w.writerow(
+                [
+                    e['lift_id'],
+                    e['runs'],
+                    e['complete_runs'],
+                    e['failed_files'],
+                    '' if e['worst'] is None else f'{e["worst"]:.6g}',
+                    '' if e['median'] is None else f'{e["median"]:.6g}',
+                    e['worst_file'] or '',
+                    e['worst_date'].isoformat() if e['worst_date'] else '',
+                ]
+            )
     paths.append(directory / 'lifts.csv')
     ok = [r for r in rows if r.get('status') == 'ok']
     failed = [r for r in rows if r.get('status') == 'failed']
     files = {r['file'] for r in rows}
     lines = [
-        '# Fleet report', '',
-        (f'{len(files)} files, {len(ok)} runs ({sum(1 for r in ok if not r.get("complete"))} incomplete), '
-         f'{len(failed)} failed files, {len(lifts)} lifts. '
-         f'Ranked by {_label(metric)} over complete runs.'), '',
-        '![metrics](metrics.png)', '',
+        '# Fleet report',
+        '',
+        (
+            f'{len(files)} files, {len(ok)} runs ({sum(1 for r in ok if not r.get("complete"))} incomplete), '
+            f'{len(failed)} failed files, {len(lifts)} lifts. '
+            f'Ranked by {_label(metric)} over complete runs.'
+        ),
+        '',
+        '![metrics](metrics.png)',
+        '',
     ]
     if worst:
         lines += ['![worst lifts](worst_lifts.png)', '']
@@ -222,8 +258,10 @@ def write_report(rows: Sequence[dict[str, Any]], directory: Path | str, *,
         lines += ['![trend](trend.png)', '']
     else:
         lines += ['No run has a known date (absolute stamps, file metadata or a date in the path).', '']
-    lines += [f'| lift | runs | complete | worst [{unit}] | median [{unit}] | date of the worst (UTC) |',
-              '|---|---|---|---|---|---|']
+    lines += [
+        f'| lift | runs | complete | worst [{unit}] | median [{unit}] | date of the worst (UTC) |',
+        '|---|---|---|---|---|---|',
+    ]
     for e in lifts[:TOP]:
         worst_v = '-' if e['worst'] is None else f'{e["worst"]:.3g}'
         med = '-' if e['median'] is None else f'{e["median"]:.3g}'

@@ -65,8 +65,12 @@ def run_fleet(
 
         def finish(entry: FileEntry, result: dict[str, Any], killed: bool = False) -> None:
             rows = _file_rows(entry, result, lift_level)
-            journal.write(json.dumps({'file': entry.path, 'rows': [{k: _jsonable(v) for k, v in r.items()}
-                                                                    for r in rows]}) + '\n')
+            journal.write(
+                json.dumps(
+                    {'file': entry.path, 'rows': [{k: _jsonable(v) for k, v in r.items()} for r in rows]}
+                )
+                + '\n'
+            )
             journal.flush()
             new_rows.extend(rows)
             failed = rows[0]['status'] == 'failed'
@@ -110,9 +114,14 @@ def _run_batch(task: Callable[..., dict[str, Any]], paths: list[str], options: F
     return [task(path, options) for path in paths]
 
 
-def _run_on_cluster(client: Any, todo: list[FileEntry], options: FleetOptions,
-                    task: Callable[..., dict[str, Any]], finish: Callable[..., None],
-                    batch: int | None = None) -> None:
+def _run_on_cluster(
+    client: Any,
+    todo: list[FileEntry],
+    options: FleetOptions,
+    task: Callable[..., dict[str, Any]],
+    finish: Callable[..., None],
+    batch: int | None = None,
+) -> None:
     from distributed import as_completed
     from distributed.scheduler import KilledWorker
 
@@ -125,13 +134,19 @@ def _run_on_cluster(client: Any, todo: list[FileEntry], options: FleetOptions,
 
     def submit(entries: list[FileEntry]) -> None:
         digest = hashlib.sha1('\0'.join(e.path for e in entries).encode()).hexdigest()[:12]
-        fut = client.submit(_run_batch, task, [e.path for e in entries], options,
-                            key=f'hsehv-fleet-{tag}-{len(entries)}-{digest}', pure=False)
+        fut = client.submit(
+            _run_batch,
+            task,
+            [e.path for e in entries],
+            options,
+            key=f'hsehv-fleet-{tag}-{len(entries)}-{digest}',
+            pure=False,
+        )
         futures[fut.key] = (fut, entries)
         done.add(fut)
 
     for i in range(0, len(todo), size):
-        submit(todo[i:i + size])
+        submit(todo[i : i + size])
     for fut in done:
         entries = futures.pop(fut.key)[1]
         if fut.status == 'finished':
@@ -147,12 +162,19 @@ def _run_on_cluster(client: Any, todo: list[FileEntry], options: FleetOptions,
                     submit([entry])
             elif isinstance(err, KilledWorker):
                 last = getattr(err.last_worker, 'address', err.last_worker)
-                msg = (f'killed {err.allowed_failures + 1} workers (retried on another worker each time; '
-                       f'last {last}): too big for a worker, or a crash in a library')
+                msg = (
+                    f'killed {err.allowed_failures + 1} workers (retried on another worker each time; '
+                    f'last {last}): too big for a worker, or a crash in a library'
+                )
                 finish(entries[0], {'error': msg}, killed=True)
             else:
-                finish(entries[0], {'error': f'task failed on the cluster ({type(err).__name__}: '
-                                             f'{str(err).splitlines()[0] if str(err) else ""})'})
+                finish(
+                    entries[0],
+                    {
+                        'error': f'task failed on the cluster ({type(err).__name__}: '
+                        f'{str(err).splitlines()[0] if str(err) else ""})'
+                    },
+                )
         fut.release()
 
 
@@ -164,12 +186,17 @@ def check_workers(client: Any, sample: Sequence[str]) -> list[str]:
     try:
         info = client.run(worker_check, list(sample))
     except Exception as err:  # an import error on a worker comes back as anything
-        msg = (f'the workers cannot run hsehv_analysis ({type(err).__name__}: '
-               f'{str(err).splitlines()[0] if str(err) else ""}); install it on every worker (docs/fleet.md)')
+        msg = (
+            f'the workers cannot run hsehv_analysis ({type(err).__name__}: '
+            f'{str(err).splitlines()[0] if str(err) else ""}); install it on every worker (docs/fleet.md)'
+        )
         raise RuntimeError(msg) from None
     if not info:
         msg = 'the cluster has no worker'
         raise RuntimeError(msg)
-    return [f'worker {addr} cannot see {len(i["missing"])} of {len(sample)} sample files '
-            f'(e.g. {i["missing"][0]}): workers need the same paths (a shared file system)'
-            for addr, i in info.items() if i['missing']]
+    return [
+        f'worker {addr} cannot see {len(i["missing"])} of {len(sample)} sample files '
+        f'(e.g. {i["missing"][0]}): workers need the same paths (a shared file system)'
+        for addr, i in info.items()
+        if i['missing']
+    ]

@@ -28,11 +28,15 @@ class FleetSummary:
         """Human-readable summary."""
         rate = self.analysed / self.wall_s if self.wall_s > 0 else 0.0
         out = [
-            (f'files      {self.files} found, {self.skipped} already done, {self.analysed} analysed '
-             f'({rate:.1f} files/s)'),
+            (
+                f'files      {self.files} found, {self.skipped} already done, {self.analysed} analysed '
+                f'({rate:.1f} files/s)'
+            ),
             f'runs       {self.runs} ({self.incomplete_runs} incomplete)',
-            (f'failures   {self.failed} files ({self.killed} killed workers); '
-             f'{self.failed_in_table} in the table'),
+            (
+                f'failures   {self.failed} files ({self.killed} killed workers); '
+                f'{self.failed_in_table} in the table'
+            ),
             f'time       {self.wall_s:.1f} s',
         ]
         if self.interrupted:

@@ -48,9 +48,13 @@ def run_row(run: RunResult) -> dict[str, Any]:
     """The table row of one run (SI units; absent axes and phases, and non-finite values, are null)."""
     b, m = run.boundaries, run.motion
     row: dict[str, Any] = {
-        'status': 'ok', 'topic': run.topic or None, 'frame': run.frame or None, 'run': int(run.index),
+        'status': 'ok',
+        'topic': run.topic or None,
+        'frame': run.frame or None,
+        'run': int(run.index),
         'direction': 'up' if m.direction > 0 else 'down',
-        'sample_rate_hz': _num(run.sample_rate), 'boundary_mode': b.mode,
+        'sample_rate_hz': _num(run.sample_rate),
+        'boundary_mode': b.mode,
     }
     row.update({f't{i}_s': _num(b.times[i]) for i in range(4)})
     spread = run.sensitivity.spread if run.sensitivity is not None else {}
@@ -62,16 +66,24 @@ def run_row(run: RunResult) -> dict[str, Any]:
         row[f'{axis}_max_pkpk_spread'] = _num(spread.get(axis, {}).get('max_pkpk'))
         row[f'{axis}_a95_spread'] = _num(spread.get(axis, {}).get('a95'))
     row.update(
-        v_max_m_s=_num(m.v_max), v95_m_s=_num(m.v95), a_max_m_s2=_num(m.a_max), a95_m_s2=_num(m.a95),
-        d_max_m_s2=_num(m.d_max), d95_m_s2=_num(m.d95), jerk_max_m_s3=_num(m.jerk_max),
-        distance_m=_num(m.distance), duration_s=_num(m.duration),
+        v_max_m_s=_num(m.v_max),
+        v95_m_s=_num(m.v95),
+        a_max_m_s2=_num(m.a_max),
+        a95_m_s2=_num(m.a95),
+        d_max_m_s2=_num(m.d_max),
+        d95_m_s2=_num(m.d95),
+        jerk_max_m_s3=_num(m.jerk_max),
+        distance_m=_num(m.distance),
+        duration_s=_num(m.duration),
         lpa_max_dba=_num(run.sound.lpa_max) if run.sound else None,
         lpa_eq_dba=_num(run.sound.lpa_eq) if run.sound else None,
         limit_preset=run.limit_preset or None,
         limits_pass=all(v.passed for v in run.verdicts) if run.verdicts else None,
         limits_failed=', '.join(v.metric for v in run.verdicts if not v.passed) or None,
-        complete=bool(run.complete), samples_expected=int(run.samples_expected),
-        samples_missing=int(run.samples_missing), samples_dropped=int(run.samples_dropped),
+        complete=bool(run.complete),
+        samples_expected=int(run.samples_expected),
+        samples_missing=int(run.samples_missing),
+        samples_dropped=int(run.samples_dropped),
         warnings=SEP.join(run.warnings) or None,
     )
     start = run.origin + b.times[0]
@@ -85,7 +97,7 @@ def one_line(err: BaseException, path: str = '') -> str:
     traceback; errors that are not the library's own say "internal error"."""
     text = describe(err).strip().splitlines()[0] if str(err).strip() else ''
     if path and text.startswith(f'{path}: '):
-        text = text[len(path) + 2:]
+        text = text[len(path) + 2 :]
     if isinstance(err, AnalysisError):
         return text or type(err).__name__
     if isinstance(err, MemoryError):
@@ -123,8 +135,14 @@ def analyse_file(path: str, options: FleetOptions | None = None) -> dict[str, An
     """
     options = options or FleetOptions()
     t0 = time.perf_counter()
-    out: dict[str, Any] = {'file': path, 'format': None, 'rows': [], 'error': None, 'meta': {},
-                           'seconds': 0.0}
+    out: dict[str, Any] = {
+        'file': path,
+        'format': None,
+        'rows': [],
+        'error': None,
+        'meta': {},
+        'seconds': 0.0,
+    }
     try:
         out['meta'] = file_metadata(path)
         analysis = options.analysis
@@ -135,8 +153,14 @@ def analyse_file(path: str, options: FleetOptions | None = None) -> dict[str, An
         rows = []
         for stream in res.streams:
             if stream.error and not stream.runs:
-                rows.append({'status': 'no_run', 'topic': stream.topic or None, 'frame': stream.frame or None,
-                             'error': stream.error})
+                rows.append(
+                    {
+                        'status': 'no_run',
+                        'topic': stream.topic or None,
+                        'frame': stream.frame or None,
+                        'error': stream.error,
+                    }
+                )
             for run in stream.runs:
                 row = run_row(run)
                 if options.diagnose:
@@ -157,7 +181,9 @@ def worker_check(paths: Sequence[str]) -> dict[str, Any]:
     import rosbags
 
     return {
-        'python': sys.version.split()[0], 'hsehv_analysis': str(Path(hsehv_analysis.__file__).parent),
-        'numpy': numpy.__version__, 'rosbags': getattr(rosbags, '__version__', '?'),
+        'python': sys.version.split()[0],
+        'hsehv_analysis': str(Path(hsehv_analysis.__file__).parent),
+        'numpy': numpy.__version__,
+        'rosbags': getattr(rosbags, '__version__', '?'),
         'missing': [p for p in paths if not os.path.exists(p)],
     }

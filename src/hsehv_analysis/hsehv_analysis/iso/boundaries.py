@@ -107,7 +107,7 @@ def _edge(a: FloatArray, peak: int, step: int) -> float:
     i80 = peak + step * (int(k80[0]) + 1)
     lo, hi = sorted((i80, i))
     idx = np.arange(lo, hi + 1, dtype=np.float64)
-    vals = a[lo:hi + 1]
+    vals = a[lo : hi + 1]
     if idx.size < 3:
         return float(i)
     slope, icpt = np.polyfit(idx, vals, 1)
@@ -129,7 +129,7 @@ class _RunShape:
         # Peaks are found on a 0.25 s average; edges are fitted on the 10 Hz signal itself.
         smooth = uniform_filter1d(direction * accel, max(1, round(0.25 * fs)), mode='nearest')
         a = direction * accel
-        self.acc_peak = acc_peak = int(np.argmax(smooth[:vmax_i + 1]))
+        self.acc_peak = acc_peak = int(np.argmax(smooth[: vmax_i + 1]))
         self.dec_peak = dec_peak = vmax_i + int(np.argmax(-smooth[vmax_i:]))
         self.sa = sa = a.copy()
         sa[acc_peak] = smooth[acc_peak]
@@ -188,8 +188,8 @@ def place_boundaries(
             i3c = int(np.clip(round(e3), 0, n - 1))
             travel = np.abs(dist - dist[i0c])
             total = travel[i3c]
-            e1 = float(i0c + np.searchsorted(travel[i0c:i3c + 1], options.distance_fraction * total))
-            e2 = float(i0c + np.searchsorted(travel[i0c:i3c + 1], (1 - options.distance_fraction) * total))
+            e1 = float(i0c + np.searchsorted(travel[i0c : i3c + 1], options.distance_fraction * total))
+            e2 = float(i0c + np.searchsorted(travel[i0c : i3c + 1], (1 - options.distance_fraction) * total))
         edges = [min(max(e, 0.0), n - 1.0) for e in (e0, e1, e2, e3)]
         edges[1] = max(edges[1], edges[0])
         edges[2] = max(edges[2], edges[1])
@@ -269,7 +269,7 @@ def boundary_sensitivity(
         for a in axes:
             key = (a, i1, i2)
             if key not in seen:
-                seen[key] = peak_to_peak(weighted[a][i1:i2 + 1], fs, hysteresis=hysteresis)
+                seen[key] = peak_to_peak(weighted[a][i1 : i2 + 1], fs, hysteresis=hysteresis)
             pp = seen[key]
             if math.isfinite(pp.max_pkpk):
                 values[a]['max_pkpk'].append(pp.max_pkpk)
@@ -290,8 +290,10 @@ def boundary_sensitivity(
     warnings = []
     if over:
         fractions = f'{ADMISSIBLE_FRACTIONS[0]:.2f}-{ADMISSIBLE_FRACTIONS[-1]:.2f}'
-        warnings.append(f'boundary sensitivity: {", ".join(over)} across plateau fractions {fractions} and '
-                        'the jerk rule: the result depends on where boundaries 1 and 2 are placed')
+        warnings.append(
+            f'boundary sensitivity: {", ".join(over)} across plateau fractions {fractions} and '
+            'the jerk rule: the result depends on where boundaries 1 and 2 are placed'
+        )
     return Sensitivity(names, ranges, spread, warnings=warnings)
 
 
@@ -334,39 +336,67 @@ def manual_segment(chunks: Iterable[Recording], options: BoundaryOptions) -> Seg
         last = max(last, float(rel.max()))
         idx = np.flatnonzero((rel >= lo) & (rel <= hi))
         if idx.size:
-            parts.append(Recording(rec.times[idx], rec.x[idx], rec.y[idx], rec.z[idx],
-                                   sound=None if rec.sound is None else rec.sound[idx], source=rec.source,
-                                   sample_rate=rec.sample_rate, origin=origin))
+            parts.append(
+                Recording(
+                    rec.times[idx],
+                    rec.x[idx],
+                    rec.y[idx],
+                    rec.z[idx],
+                    sound=None if rec.sound is None else rec.sound[idx],
+                    source=rec.source,
+                    sample_rate=rec.sample_rate,
+                    origin=origin,
+                )
+            )
         if rel.min() > hi:
             break
-    cols = [np.concatenate([getattr(p, k) for p in parts]) if parts else np.zeros(0)
-            for k in ('times', 'x', 'y', 'z')]
+    cols = [
+        np.concatenate([getattr(p, k) for p in parts]) if parts else np.zeros(0)
+        for k in ('times', 'x', 'y', 'z')
+    ]
     rel = cols[0] - (origin or 0.0)
     run = (rel >= t0) & (rel <= t3 + MANUAL_POST_S)
     if run.sum() < 8:
-        msg = (f'{source or "recording"}: manual boundaries {t0:g}-{t3:g} s hold {int(run.sum())} samples '
-               f'(the recording spans 0-{last:.3f} s)')
+        msg = (
+            f'{source or "recording"}: manual boundaries {t0:g}-{t3:g} s hold {int(run.sum())} samples '
+            f'(the recording spans 0-{last:.3f} s)'
+        )
         raise RecordingError(msg)
     order = np.argsort(rel, kind='stable')
     baseline = _stillest(rel[order], [c[order] for c in cols[1:]], (t0 - MANUAL_SEARCH_S, t0), (t3, hi))
     if baseline is None:
-        msg = (f'{source}: manual boundaries leave no {MANUAL_REST_S:g} s of rest within '
-               f'{MANUAL_SEARCH_S:g} s before boundary 0 or after boundary 3 to measure the rest level; '
-               'use --gravity VALUE or none')
+        msg = (
+            f'{source}: manual boundaries leave no {MANUAL_REST_S:g} s of rest within '
+            f'{MANUAL_SEARCH_S:g} s before boundary 0 or after boundary 3 to measure the rest level; '
+            'use --gravity VALUE or none'
+        )
         raise RecordingError(msg)
     sound = np.concatenate([p.sound for p in parts])[run] if parts[0].sound is not None else None
-    rec = Recording(cols[0][run], cols[1][run], cols[2][run], cols[3][run], sound=sound, source=source,
-                    sample_rate=parts[0].sample_rate, origin=origin, warnings=notes, absent=absent)
+    rec = Recording(
+        cols[0][run],
+        cols[1][run],
+        cols[2][run],
+        cols[3][run],
+        sound=sound,
+        source=source,
+        sample_rate=parts[0].sample_rate,
+        origin=origin,
+        warnings=notes,
+        absent=absent,
+    )
     seg_notes = []
     complete = bool(last >= t3)
     if not complete:
-        seg_notes.append(f'recording ends at {last:.3f} s, before manual boundary 3 ({t3:g} s): '
-                         'run incomplete')
+        seg_notes.append(
+            f'recording ends at {last:.3f} s, before manual boundary 3 ({t3:g} s): run incomplete'
+        )
     return Segment(rec, baseline, complete, 0, seg_notes)
 
 
 def _stillest(
-    rel: FloatArray, cols: list[FloatArray], *spans: tuple[float, float],
+    rel: FloatArray,
+    cols: list[FloatArray],
+    *spans: tuple[float, float],
 ) -> tuple[float, float, float] | None:
     """Mean of x, y, z over the MANUAL_REST_S window with the lowest spread of z within the spans."""
     best = None
@@ -386,6 +416,13 @@ def _stillest(
 
 
 __all__ = [
-    'ADMISSIBLE_FRACTIONS', 'MODES', 'SENSITIVITY_LIMIT', 'Boundaries', 'BoundaryOptions', 'Sensitivity',
-    'boundary_sensitivity', 'manual_segment', 'place_boundaries',
+    'ADMISSIBLE_FRACTIONS',
+    'MODES',
+    'SENSITIVITY_LIMIT',
+    'Boundaries',
+    'BoundaryOptions',
+    'Sensitivity',
+    'boundary_sensitivity',
+    'manual_segment',
+    'place_boundaries',
 ]

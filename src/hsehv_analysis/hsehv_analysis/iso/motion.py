@@ -49,7 +49,7 @@ def lsq_slope(data: FloatArray, fs: float, window_s: float = JERK_WINDOW_S) -> F
     k = np.arange(m, dtype=np.float64) - (m - 1) / 2.0
     kernel = k[::-1] / (np.sum(k * k) / fs)
     half = m // 2
-    out[half:data.size - half] = np.convolve(data, kernel, mode='valid')
+    out[half : data.size - half] = np.convolve(data, kernel, mode='valid')
     return out
 
 
@@ -74,8 +74,8 @@ def motion_metrics(
     a = direction * accel
     if jerk is None:
         jerk = lsq_slope(accel, fs)
-    acc = a[i0:i1 + 1]
-    dec = -a[i2:i3 + 1]
+    acc = a[i0 : i1 + 1]
+    dec = -a[i2 : i3 + 1]
     shortest = max(3, round(MIN_PHASE_S * fs))
     absent = []
     if acc.size < shortest or not acc.max() > 0:
@@ -84,11 +84,11 @@ def motion_metrics(
     if dec.size < shortest or i3 >= a.size - 1 or not dec.max() > 0:
         absent.append('deceleration')
         dec = dec[:0]
-    jw = np.abs(jerk[i0:i3 + 1])
+    jw = np.abs(jerk[i0 : i3 + 1])
     jw = jw[np.isfinite(jw)]
     return MotionMetrics(
-        v_max=float(speed[i0:i3 + 1].max()) if i3 >= i0 else math.nan,
-        v95=nearest_rank(speed[i1:i2 + 1]) if i2 > i1 else math.nan,
+        v_max=float(speed[i0 : i3 + 1].max()) if i3 >= i0 else math.nan,
+        v95=nearest_rank(speed[i1 : i2 + 1]) if i2 > i1 else math.nan,
         a_max=float(acc.max()) if acc.size else math.nan,
         a95=nearest_rank(acc),
         d_max=float(dec.max()) if dec.size else math.nan,

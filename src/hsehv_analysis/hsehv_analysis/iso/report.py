@@ -205,8 +205,10 @@ def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[P
         ax.plot(tr.t, w, lw=0.5, color='tab:blue')
         pp = run.vibration[axis].pp
         weighting = run.vibration[axis].weighting
-        title = (f'{axis.upper()} {weighting}-weighted [mg]: max pk-pk {_fmt(pp.max_pkpk / MG)}, '
-                 f'A95 {_fmt(pp.a95 / MG)}')
+        title = (
+            f'{axis.upper()} {weighting}-weighted [mg]: max pk-pk {_fmt(pp.max_pkpk / MG)}, '
+            f'A95 {_fmt(pp.a95 / MG)}'
+        )
         if math.isfinite(run.vibration[axis].max_time_from_first_sample):
             tm = run.vibration[axis].max_time_from_first_sample
             ax.axvline(tm, color='tab:red', lw=0.8)

@@ -115,7 +115,8 @@ def analyse_bag(request: BagRequest) -> BagReply:
         opts = FileOptions(
             analysis=AnalysisOptions(
                 boundaries=BoundaryOptions(mode=request.boundary_mode, fraction=request.plateau_fraction),
-                segmenter=request.segmenter, limits=request.limit_preset or None,
+                segmenter=request.segmenter,
+                limits=request.limit_preset or None,
             ),
             source=SourceOptions(topic=request.topic or None, sound_topic=request.sound_topic or None),
         )

@@ -235,8 +235,10 @@ class BagSource:
             self.far = clock.far
             if origin is None:
                 if self.far:  # decoded, but never 8 in a row on one clock: too few for a ride
-                    msg = (f'{self.path}: {self.far} samples on {acc[0].topic}, too few on one clock '
-                           f'(at least {clock.confirm_n} in a row) for a ride')
+                    msg = (
+                        f'{self.path}: {self.far} samples on {acc[0].topic}, too few on one clock '
+                        f'(at least {clock.confirm_n} in a row) for a ride'
+                    )
                 else:
                     msg = f'{self.path}: no decodable message on {acc[0].topic} ({self.malformed} malformed)'
                 raise RecordingError(msg)

@@ -422,8 +422,9 @@ def _carstate_fixed(
             if not all(_utf8(f) for f in frames):
                 rest.extend(idx)
                 continue
-            counts = np.stack([np.ascontiguousarray(arr[:, o : o + 4]).view('<u4')[:, 0]
-                               for o in lay.lengths])
+            counts = np.stack(
+                [np.ascontiguousarray(arr[:, o : o + 4]).view('<u4')[:, 0] for o in lay.lengths]
+            )
             fits = np.all(counts == n, axis=0)
             if not fits.all():
                 rest.extend(i for i, f in zip(idx, fits) if not f)
@@ -465,7 +466,11 @@ def decode_carstate_blocks(raws: Sequence[bytes], *, store: Typestore | None = N
     m = len(raws)
     got, rest = _carstate_fixed(raws, ts, verify=False)
     stamp, dt, trip_id, trip_samples, first = (
-        got['stamp'], got['dt'], got['trip_id'], got['trip_samples'], got['first_sequence'],
+        got['stamp'],
+        got['dt'],
+        got['trip_id'],
+        got['trip_samples'],
+        got['first_sequence'],
     )
     ys, zs = got['y'], got['z']
     bad = np.zeros(m, dtype=bool)

@@ -54,8 +54,16 @@ def _map_axes(chunks: Iterator[Recording], spec: str) -> Iterator[Recording]:
         cols = (rec.x, rec.y, rec.z)
         mapped = [sign * cols[i] for i, sign in mapping]
         absent = frozenset('xyz'[k] for k, (i, _) in enumerate(mapping) if 'xyz'[i] in rec.absent)
-        yield Recording(rec.times, *mapped, sound=rec.sound, source=rec.source, sample_rate=rec.sample_rate,
-                        origin=rec.origin, warnings=rec.warnings, absent=absent)
+        yield Recording(
+            rec.times,
+            *mapped,
+            sound=rec.sound,
+            source=rec.source,
+            sample_rate=rec.sample_rate,
+            origin=rec.origin,
+            warnings=rec.warnings,
+            absent=absent,
+        )
 
 
 def bag_streams(path: Path, options: SourceOptions) -> list[Stream]:
@@ -81,14 +89,21 @@ def bag_streams(path: Path, options: SourceOptions) -> list[Stream]:
         reader.close()
     out = []
     for topic, conn in topics.items():
-        src = BagSource(path, topic=topic, sound_topic=options.sound_topic, axes=options.axes,
-                        stamp=options.stamp)
-        out.append(Stream(
-            source=str(path), format='ros1' if bag.encoding == 'ros1' else 'rosbag2', open=src.chunks,
-            topic=topic, msgtype=conn.msgtype,
-            frame=frames[topic], summary=src.summary_warnings,
-            dropped=lambda src=src: src.dropped,
-        ))
+        src = BagSource(
+            path, topic=topic, sound_topic=options.sound_topic, axes=options.axes, stamp=options.stamp
+        )
+        out.append(
+            Stream(
+                source=str(path),
+                format='ros1' if bag.encoding == 'ros1' else 'rosbag2',
+                open=src.chunks,
+                topic=topic,
+                msgtype=conn.msgtype,
+                frame=frames[topic],
+                summary=src.summary_warnings,
+                dropped=lambda src=src: src.dropped,
+            )
+        )
     return out
 
 
@@ -124,8 +139,10 @@ def _streams(found: Detected, options: SourceOptions) -> list[Stream]:
         msg = f'{path}: --topic applies to bags only ({fmt} files have no topics)'
         raise ConfigError(msg)
     if fmt == 'evimp1':
+
         def opener() -> Iterator[Recording]:
             return iter_evimp1(path)
+
         rate = read_header(path)
     else:
         layout = csv_layout(path, fmt, options, table=found.table)
@@ -133,16 +150,19 @@ def _streams(found: Detected, options: SourceOptions) -> list[Stream]:
 
         def opener() -> Iterator[Recording]:
             return iter_csv(path, layout)
+
     if options.axes != 'x,y,z':
         base = opener
 
         def opener() -> Iterator[Recording]:
             return _map_axes(base(), options.axes)
+
     return [Stream(source=str(path), format=fmt, open=opener, sample_rate=rate)]
 
 
 def open_chunks(
-    path: Path | str, options: SourceOptions | None = None,
+    path: Path | str,
+    options: SourceOptions | None = None,
 ) -> tuple[Iterator[Recording], float, BagSource | None]:
     """Return (chunk iterator, nominal sample rate or 0, the bag source if a bag) of the first stream.
 
@@ -152,12 +172,22 @@ def open_chunks(
     path = Path(path)
     found = detect(path)
     if found.format == 'bag':
-        src = BagSource(path, topic=options.topic, sound_topic=options.sound_topic, axes=options.axes,
-                        stamp=options.stamp)
+        src = BagSource(
+            path, topic=options.topic, sound_topic=options.sound_topic, axes=options.axes, stamp=options.stamp
+        )
         return src.chunks(), 0.0, src
     stream = _streams(found, options)[0]
     return stream.open(), stream.sample_rate, None
 
 
-__all__ = ['TIME_UNITS', 'Detected', 'SourceOptions', 'Stream', 'check_input_path', 'detect', 'detect_format',
-           'open_chunks', 'open_streams']
+__all__ = [
+    'TIME_UNITS',
+    'Detected',
+    'SourceOptions',
+    'Stream',
+    'check_input_path',
+    'detect',
+    'detect_format',
+    'open_chunks',
+    'open_streams',
+]

@@ -80,14 +80,34 @@ L_RANGE = SHOE_DISTANCE_RANGE
 SPECS = (
     Spec(name='lower', description='lower bounds of k, c, L', unit='N/m, N s/m, m'),
     Spec(name='upper', description='upper bounds of k, c, L', unit='N/m, N s/m, m'),
-    Spec(name='mass', description='empty car mass m', unit='kg', low=CAR_RANGES['m'][0],
-         high=CAR_RANGES['m'][1]),
-    Spec(name='inertia', description='moment of inertia J', unit='kg m^2', low=CAR_RANGES['J'][0],
-         high=CAR_RANGES['J'][1]),
-    Spec(name='rated_load', description='rated load for the eq 21 constraints', unit='kg',
-         low=CAR_RANGES['load'][0], high=CAR_RANGES['load'][1]),
-    Spec(name='lower_shoe_distance', description='l2, mass centre to lower shoes (l1 = L - l2)', unit='m',
-         low=CAR_RANGES['l2'][0], high=CAR_RANGES['l2'][1]),
+    Spec(
+        name='mass',
+        description='empty car mass m',
+        unit='kg',
+        low=CAR_RANGES['m'][0],
+        high=CAR_RANGES['m'][1],
+    ),
+    Spec(
+        name='inertia',
+        description='moment of inertia J',
+        unit='kg m^2',
+        low=CAR_RANGES['J'][0],
+        high=CAR_RANGES['J'][1],
+    ),
+    Spec(
+        name='rated_load',
+        description='rated load for the eq 21 constraints',
+        unit='kg',
+        low=CAR_RANGES['load'][0],
+        high=CAR_RANGES['load'][1],
+    ),
+    Spec(
+        name='lower_shoe_distance',
+        description='l2, mass centre to lower shoes (l1 = L - l2)',
+        unit='m',
+        low=CAR_RANGES['l2'][0],
+        high=CAR_RANGES['l2'][1],
+    ),
     Spec(name='speed', description='rated speed', unit='m/s', low=0.01, high=30.0),
     Spec(name='amplitude', description='rail deviation amplitude A1', unit='m', low=1.0e-6, high=0.1),
     Spec(name='wavelength', description='rail profile wavelength', unit='m', low=0.01, high=100.0),
@@ -488,8 +508,8 @@ class OptimiserNode(Node):
             return 'aborted'
         progress = Progress(self, kw['generations'], feedback)
         self.get_logger().info(
-            f"tuning {kw['controller']} ({what}): {kw['pop_size']} x {kw['generations']}, "
-            f"{kw['objective']} against {kw['effort']} force, seed {kw['seed']}"
+            f'tuning {kw["controller"]} ({what}): {kw["pop_size"]} x {kw["generations"]}, '
+            f'{kw["objective"]} against {kw["effort"]} force, seed {kw["seed"]}'
         )
         t0 = time.perf_counter()
         try:

@@ -30,9 +30,14 @@ class ComparisonRow:
     time_std_s: float
 
 
-def compare_algorithms(problem: DesignProblem, reference_front: np.ndarray,
-                       reference_point: np.ndarray, algorithms: Iterable[str],
-                       seeds: Iterable[int], base: GASettings = GASettings()) -> list[ComparisonRow]:  # noqa: B008 (frozen)
+def compare_algorithms(
+    problem: DesignProblem,
+    reference_front: np.ndarray,
+    reference_point: np.ndarray,
+    algorithms: Iterable[str],
+    seeds: Iterable[int],
+    base: GASettings = GASettings(),  # noqa: B008 - frozen dataclass
+) -> list[ComparisonRow]:
     """Run every algorithm with every seed on ``problem`` and summarise (one row per algorithm).
 
     MOEA/D is run on a penalised, range-scaled copy of the problem (it accepts no constraints).
@@ -52,8 +57,18 @@ def compare_algorithms(problem: DesignProblem, reference_front: np.ndarray,
             sp.append(spacing(F))
             ev.append(res.evaluations)
             tm.append(res.wall_s)
-        rows.append(ComparisonRow(name, len(seeds), float(np.mean(hv)), float(np.std(hv)),
-                                  float(np.mean(hv) / ref_hv), float(np.mean(gd)),
-                                  float(np.mean(sp)), float(np.mean(ev)), float(np.mean(tm)),
-                                  float(np.std(tm))))
+        rows.append(
+            ComparisonRow(
+                name,
+                len(seeds),
+                float(np.mean(hv)),
+                float(np.std(hv)),
+                float(np.mean(hv) / ref_hv),
+                float(np.mean(gd)),
+                float(np.mean(sp)),
+                float(np.mean(ev)),
+                float(np.mean(tm)),
+                float(np.std(tm)),
+            )
+        )
     return rows

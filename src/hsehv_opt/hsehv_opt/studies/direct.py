@@ -75,8 +75,9 @@ def _model(cfg: OptimiserConfig, client=None) -> TrueModel:
 
 
 def true_problem(cfg: OptimiserConfig, model: TrueModel) -> DesignProblem:
-    return DesignProblem(cfg.space(), model.d1, use_d3=False, coupled=cfg.coupled_frequencies,
-                         threshold=cfg.min_frequency)
+    return DesignProblem(
+        cfg.space(), model.d1, use_d3=False, coupled=cfg.coupled_frequencies, threshold=cfg.min_frequency
+    )
 
 
 def true_reference(cfg: OptimiserConfig, grid=TRUE_REFERENCE_GRID, *, client=None):
@@ -84,13 +85,15 @@ def true_reference(cfg: OptimiserConfig, grid=TRUE_REFERENCE_GRID, *, client=Non
     on the Dask ``client`` when given)."""
     model = _model(cfg, client)
     p = true_problem(cfg, model)
-    X, F = dense_reference_front(p.objectives, p.constraints, cfg.space(), grid, densify_rounds=2,
-                                 densify_points=4)
+    X, F = dense_reference_front(
+        p.objectives, p.constraints, cfg.space(), grid, densify_rounds=2, densify_points=4
+    )
     return X, F, model.evaluations
 
 
-def direct_optimise(config: OptimiserConfig, *, reference=None, progress=None,
-                    cancel=None, client=None) -> DirectResult:
+def direct_optimise(
+    config: OptimiserConfig, *, reference=None, progress=None, cancel=None, client=None
+) -> DirectResult:
     """Run the configured GA on the true model; ``reference`` = (X, F, n) from :func:`true_reference`.
 
     ``client``: a ``distributed.Client``; the true-model evaluations (reference front and every
@@ -104,12 +107,27 @@ def direct_optimise(config: OptimiserConfig, *, reference=None, progress=None,
     ref_pt = reference_point(ref_F)
     model = _model(cfg, client)
     p = true_problem(cfg, model)
-    moga = run_moga(p, cfg.ga(), hypervolume=lambda F: hypervolume(F, ref_pt), progress=progress,
-                    cancel=cancel, record_every=max(cfg.hv_every, 10))
+    moga = run_moga(
+        p,
+        cfg.ga(),
+        hypervolume=lambda F: hypervolume(F, ref_pt),
+        progress=progress,
+        cancel=cancel,
+        record_every=max(cfg.hv_every, 10),
+    )
     sel = select(moga.F, cfg.weight)
-    return DirectResult(moga, moga.X[sel.index], moga.F[sel.index], sel.mu, ref_F, ref_pt,
-                        hypervolume(moga.F, ref_pt), hypervolume(ref_F, ref_pt),
-                        model.evaluations, time.perf_counter() - t0)
+    return DirectResult(
+        moga,
+        moga.X[sel.index],
+        moga.F[sel.index],
+        sel.mu,
+        ref_F,
+        ref_pt,
+        hypervolume(moga.F, ref_pt),
+        hypervolume(ref_F, ref_pt),
+        model.evaluations,
+        time.perf_counter() - t0,
+    )
 
 
 def surrogate_vs_direct(result, direct: DirectResult, n_check: int = 200) -> dict[str, float]:
@@ -117,8 +135,9 @@ def surrogate_vs_direct(result, direct: DirectResult, n_check: int = 200) -> dic
     quality on the true model (its designs re-simulated, HV against the direct run's reference)."""
     space = result.config.space()
     du = space.to_unit(result.chosen_x) - space.to_unit(direct.chosen_x)
-    idx = np.unique(np.round(np.linspace(0, len(result.front_X) - 1,
-                                         min(n_check, len(result.front_X)))).astype(int))
+    idx = np.unique(
+        np.round(np.linspace(0, len(result.front_X) - 1, min(n_check, len(result.front_X)))).astype(int)
+    )
     model = TrueModel(space, result.config.objective, result.config.simulation())
     p = true_problem(result.config, model)
     F_true = p.objectives(result.front_X[idx])

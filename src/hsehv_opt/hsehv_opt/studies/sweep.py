@@ -99,8 +99,9 @@ def grid_designs(ranges: dict[str, tuple[float, float, int]]) -> np.ndarray:
     if missing:
         msg = f'--grid needs {", ".join(missing)} too (NAME=LO:HI:N or NAME=VALUE)'
         raise InvalidInputError(msg)
-    axes = [np.linspace(lo, hi, n) if n > 1 else np.array([lo])
-            for lo, hi, n in (ranges[v] for v in VARIABLES)]
+    axes = [
+        np.linspace(lo, hi, n) if n > 1 else np.array([lo]) for lo, hi, n in (ranges[v] for v in VARIABLES)
+    ]
     _check_size(math.prod(a.size for a in axes))
     return np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
 
@@ -121,8 +122,9 @@ def _check_size(n: int, loads: int = 1) -> None:
 # Evaluation
 
 
-def evaluate_chunk(space: DesignSpace, objective: str, settings: SimulationSettings, x: np.ndarray,
-                   load: np.ndarray) -> np.ndarray:
+def evaluate_chunk(
+    space: DesignSpace, objective: str, settings: SimulationSettings, x: np.ndarray, load: np.ndarray
+) -> np.ndarray:
     """d1 [m/s^2] of designs ``x`` (n, 3) at loads (n,) by the true model: the task of one worker."""
     return TrueModel(space, objective, settings).d1(x, load)
 
@@ -138,9 +140,17 @@ def auto_chunk(rows: int, client: Any = None) -> int:
     return max(1, min(CHUNK, -(-rows // (4 * max(1, workers)))))
 
 
-def evaluate(space: DesignSpace, objective: str, settings: SimulationSettings, x: np.ndarray,
-             load: np.ndarray, *, client: Any = None, chunk: int | None = None,
-             progress: bool = False) -> np.ndarray:
+def evaluate(
+    space: DesignSpace,
+    objective: str,
+    settings: SimulationSettings,
+    x: np.ndarray,
+    load: np.ndarray,
+    *,
+    client: Any = None,
+    chunk: int | None = None,
+    progress: bool = False,
+) -> np.ndarray:
     """d1 of every row, ``chunk`` rows per task (None: :func:`auto_chunk`) on ``client`` (None: here,
     the same chunks in turn; the values do not depend on the chunks)."""
     x = np.asarray(x, float)
@@ -158,16 +168,19 @@ def evaluate(space: DesignSpace, objective: str, settings: SimulationSettings, x
 
     futures = {}
     for lo, hi in bounds:
-        f = client.submit(evaluate_chunk, space, objective, settings, x[lo:hi].copy(), load[lo:hi].copy(),
-                          pure=False)
+        f = client.submit(
+            evaluate_chunk, space, objective, settings, x[lo:hi].copy(), load[lo:hi].copy(), pure=False
+        )
         futures[f.key] = (f, lo, hi)
     for f in as_completed([f for f, _, _ in futures.values()]):
         _, lo, hi = futures.pop(f.key)
         try:
             out[lo:hi] = f.result()
         except KilledWorker as err:
-            msg = (f'rows {lo}-{hi - 1} killed {err.allowed_failures + 1} workers (retried each time); '
-                   'no table written')
+            msg = (
+                f'rows {lo}-{hi - 1} killed {err.allowed_failures + 1} workers (retried each time); '
+                'no table written'
+            )
             raise ClusterError(msg) from None
         bar.add(hi - lo)
         f.release()
@@ -189,8 +202,11 @@ class _Bar:
         if self.enabled and (now - self.last > 5.0 or self.done == self.total):
             self.last = now
             rate = self.done / max(now - self.t0, 1e-9)
-            print(f'[{now - self.t0:7.1f} s] {self.done}/{self.total} rows, {rate:.0f} rows/s',
-                  file=sys.stderr, flush=True)
+            print(
+                f'[{now - self.t0:7.1f} s] {self.done}/{self.total} rows, {rate:.0f} rows/s',
+                file=sys.stderr,
+                flush=True,
+            )
 
 
 @dataclass
@@ -214,13 +230,27 @@ class SweepResult:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Column name -> values, as in the table."""
-        return {'k_n_m': self.x[:, 0], 'c_n_s_m': self.x[:, 1], 'L_m': self.x[:, 2], 'load_kg': self.load,
-                f'd1_{self.objective}_m_s2': self.d1, 'f1_hz': self.f1, 'f2_hz': self.f2,
-                'feasible': self.feasible}
+        return {
+            'k_n_m': self.x[:, 0],
+            'c_n_s_m': self.x[:, 1],
+            'L_m': self.x[:, 2],
+            'load_kg': self.load,
+            f'd1_{self.objective}_m_s2': self.d1,
+            'f1_hz': self.f1,
+            'f2_hz': self.f2,
+            'feasible': self.feasible,
+        }
 
 
-def sweep(designs: np.ndarray, loads: Sequence[float], config: OptimiserConfig | None = None, *,
-          client: Any = None, chunk: int | None = None, progress: bool = False) -> SweepResult:
+def sweep(
+    designs: np.ndarray,
+    loads: Sequence[float],
+    config: OptimiserConfig | None = None,
+    *,
+    client: Any = None,
+    chunk: int | None = None,
+    progress: bool = False,
+) -> SweepResult:
     """Evaluate every design at every load by the true model of ``config`` (default config)."""
     cfg = config or OptimiserConfig()
     space = cfg.space()
@@ -236,11 +266,14 @@ def sweep(designs: np.ndarray, loads: Sequence[float], config: OptimiserConfig |
     t0 = time.perf_counter()
     x = np.repeat(designs, loads_arr.size, axis=0)
     load = np.tile(loads_arr, len(designs))
-    d1 = evaluate(space, cfg.objective, cfg.simulation(), x, load, client=client, chunk=chunk,
-                  progress=progress)
+    d1 = evaluate(
+        space, cfg.objective, cfg.simulation(), x, load, client=client, chunk=chunk, progress=progress
+    )
     f1, f2 = natural_frequencies(x, space, load=load, coupled=cfg.coupled_frequencies)
-    feasible = np.all(frequency_constraints(x, space, threshold=cfg.min_frequency,
-                                            coupled=cfg.coupled_frequencies) <= 0.0, axis=1)
+    feasible = np.all(
+        frequency_constraints(x, space, threshold=cfg.min_frequency, coupled=cfg.coupled_frequencies) <= 0.0,
+        axis=1,
+    )
     return SweepResult(x, load, d1, f1, f2, feasible, cfg.objective, time.perf_counter() - t0)
 
 
@@ -256,7 +289,7 @@ def write_sweep(result: SweepResult, path: Path | str) -> None:
 
 
 def _table_format(path: Path) -> str:
-    """"parquet" or "csv" (:func:`hsehv_core.tables.table_format`), InvalidInputError otherwise."""
+    """ "parquet" or "csv" (:func:`hsehv_core.tables.table_format`), InvalidInputError otherwise."""
     try:
         return table_format(path)
     except ValueError as err:
@@ -268,15 +301,17 @@ def _table_format(path: Path) -> str:
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None, *,
-                connect_timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Any]:
+def dask_client(
+    scheduler: str | None = None, workers: int | None = None, *, connect_timeout_s: float = CONNECT_TIMEOUT_S
+) -> Iterator[Any]:
     """A ``distributed.Client`` to ``scheduler``, or to a new LocalCluster of ``workers`` processes
     (default: the number of cores) on 127.0.0.1 only; ``workers == 0``: None (here). The project's
     one cluster helper (:func:`hsehv_core.cluster.dask_client`), with its errors as ClusterError."""
     with contextlib.ExitStack() as stack:
         try:
             client = stack.enter_context(
-                project_client(scheduler, workers, connect_timeout_s=connect_timeout_s))
+                project_client(scheduler, workers, connect_timeout_s=connect_timeout_s)
+            )
         except ConnectionError as err:
             raise ClusterError(str(err)) from None
         yield client
@@ -290,19 +325,26 @@ def parser() -> argparse.ArgumentParser:
     """Return the parser of ``python -m hsehv_opt sweep``."""
     p = OneLineParser(
         prog='python -m hsehv_opt sweep',
-        description='Evaluate the true model over a grid or a Latin hypercube of designs, on Dask.')
+        description='Evaluate the true model over a grid or a Latin hypercube of designs, on Dask.',
+    )
     what = p.add_mutually_exclusive_group(required=True)
-    what.add_argument('--grid', nargs='+', metavar='NAME=LO:HI:N',
-                      help='full grid: k=LO:HI:N c=LO:HI:N L=LO:HI:N [N/m, N s/m, m] (NAME=VALUE: fixed)')
+    what.add_argument(
+        '--grid',
+        nargs='+',
+        metavar='NAME=LO:HI:N',
+        help='full grid: k=LO:HI:N c=LO:HI:N L=LO:HI:N [N/m, N s/m, m] (NAME=VALUE: fixed)',
+    )
     what.add_argument('--lhs', type=int, metavar='N', help='N Latin hypercube designs in --bounds')
-    p.add_argument('--bounds', nargs='+', metavar='NAME=LO:HI',
-                   help="LHS bounds (default: the config's lower and upper)")
+    p.add_argument(
+        '--bounds', nargs='+', metavar='NAME=LO:HI', help="LHS bounds (default: the config's lower and upper)"
+    )
     p.add_argument('--seed', type=int, help="LHS seed (default: the config's)")
     p.add_argument('--loads', default='0', help='passenger loads [kg], comma separated (default 0)')
     p.add_argument('--out', required=True, metavar='TABLE', help='.parquet/.pq or .csv')
     add_cluster_arguments(p)
-    p.add_argument('--chunk', type=int,
-                   help=f'rows per task (default: {CHUNK}, or fewer for four tasks per worker)')
+    p.add_argument(
+        '--chunk', type=int, help=f'rows per task (default: {CHUNK}, or fewer for four tasks per worker)'
+    )
     p.add_argument('--config', help='optimiser YAML (car, rail, objective settings)')
     p.add_argument('--objective', choices=OBJECTIVES, help="d1 definition (default: the config's)")
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
@@ -326,8 +368,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if out.exists() and not out.is_file():
             raise InvalidInputError(f'{out}: exists and is not a regular file')
         if not out.absolute().parent.is_dir() or not os.access(out.absolute().parent, os.W_OK):
-            raise InvalidInputError(f'{out}: folder {out.absolute().parent} does not exist or is not '
-                                    'writable')
+            raise InvalidInputError(
+                f'{out}: folder {out.absolute().parent} does not exist or is not writable'
+            )
         if args.chunk is not None and args.chunk < 1:
             raise InvalidInputError(f'--chunk must be >= 1, got {args.chunk}')
         if args.workers is not None and args.workers < 0:
@@ -365,13 +408,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     n = len(res.d1)
     print(f'rows       {n} ({len(designs)} designs x {len(loads)} loads), objective {res.objective}')
-    print(f'd1         min {np.min(res.d1):.6g}, max {np.max(res.d1):.6g} m/s^2; '
-          f'{int(np.sum(res.feasible))} feasible rows')
-    print(f'time       {res.wall_s:.2f} s evaluation ({n / max(res.wall_s, 1e-9):.0f} rows/s), '
-          f'{time.perf_counter() - t0:.2f} s with the cluster')
+    print(
+        f'd1         min {np.min(res.d1):.6g}, max {np.max(res.d1):.6g} m/s^2; '
+        f'{int(np.sum(res.feasible))} feasible rows'
+    )
+    print(
+        f'time       {res.wall_s:.2f} s evaluation ({n / max(res.wall_s, 1e-9):.0f} rows/s), '
+        f'{time.perf_counter() - t0:.2f} s with the cluster'
+    )
     print(f'table      {out}')
     return 0
 
 
-__all__ = ['ClusterError', 'SweepResult', 'auto_chunk', 'chunk_bounds', 'dask_client', 'evaluate',
-           'evaluate_chunk', 'grid_designs', 'lhs_designs', 'main', 'parse_ranges', 'sweep', 'write_sweep']
+__all__ = [
+    'ClusterError',
+    'SweepResult',
+    'auto_chunk',
+    'chunk_bounds',
+    'dask_client',
+    'evaluate',
+    'evaluate_chunk',
+    'grid_designs',
+    'lhs_designs',
+    'main',
+    'parse_ranges',
+    'sweep',
+    'write_sweep',
+]

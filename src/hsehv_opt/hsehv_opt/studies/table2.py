@@ -52,8 +52,19 @@ def load_table2(path: str | Path | None = None) -> Table2:
         arr = np.array(TABLE2, dtype=float)
     else:
         rows = list(csv.DictReader(Path(path).read_text().splitlines()))
-        arr = np.array([[float(r['x1_kN_m']), float(r['x2_N_s_m']), float(r['x3_m']),
-                         float(r['d1_m_s2']), float(r['d2_Hz']), float(r['d3_Hz'])] for r in rows])
+        arr = np.array(
+            [
+                [
+                    float(r['x1_kN_m']),
+                    float(r['x2_N_s_m']),
+                    float(r['x3_m']),
+                    float(r['d1_m_s2']),
+                    float(r['d2_Hz']),
+                    float(r['d3_Hz']),
+                ]
+                for r in rows
+            ]
+        )
     return Table2(x_paper=arr[:, :3], d1=arr[:, 3], d2=arr[:, 4], d3=arr[:, 5])
 
 
@@ -63,14 +74,22 @@ def table2_report(*, generations: int = 200, seed: int = 1, weight: float = 0.6)
     space = DesignSpace()
     sur = Surrogate.fit(t.x_si, t.d1, lower=space.lower, upper=space.upper)
     coef = sur.rsm.coefficients_paper()
-    terms = [{'term': n, 'fit': float(c), 'eq31_printed': float(p),
-              'rel_diff': float(c / p - 1.0), 'misprint': i == EQ31_MISPRINTED_INDEX}
-             for i, (n, c, p) in enumerate(zip(PAPER_TERM_NAMES, coef, EQ31_PRINTED))]
+    terms = [
+        {
+            'term': n,
+            'fit': float(c),
+            'eq31_printed': float(p),
+            'rel_diff': float(c / p - 1.0),
+            'misprint': i == EQ31_MISPRINTED_INDEX,
+        }
+        for i, (n, c, p) in enumerate(zip(PAPER_TERM_NAMES, coef, EQ31_PRINTED))
+    ]
     problem = DesignProblem(space, sur.predict)
     res = run_moga(problem, GASettings(generations=generations, seed=seed))
     sel = select(res.F, weight)
-    paper_pt = from_paper_units(np.array([EQ37_DESIGN_PAPER_UNITS,
-                                          [EQ37_DESIGN_PAPER_UNITS[0], 5000.0, 6.7]]))
+    paper_pt = from_paper_units(
+        np.array([EQ37_DESIGN_PAPER_UNITS, [EQ37_DESIGN_PAPER_UNITS[0], 5000.0, 6.7]])
+    )
     f1, f2 = natural_frequencies(t.x_si, space)
     p1, p2, r2 = d3_linear_fit(t.d2, t.d3)
     return {
@@ -79,8 +98,7 @@ def table2_report(*, generations: int = 200, seed: int = 1, weight: float = 0.6)
         'eq32': {'p1': p1, 'p2': p2, 'r2': r2, 'paper_p1': EQ32_P1, 'paper_p2': EQ32_P2},
         'd2_rows_matching_eq17': int(np.sum(np.round(-f1, 2) == t.d2)),
         'd3_rows_matching_eq17': int(np.sum(np.round(-f2, 2) == t.d3)),
-        'front_ends_paper_units': [to_paper_units(res.X[0]).tolist(),
-                                   to_paper_units(res.X[-1]).tolist()],
+        'front_ends_paper_units': [to_paper_units(res.X[0]).tolist(), to_paper_units(res.X[-1]).tolist()],
         'front_ends_objectives': [res.F[0].tolist(), res.F[-1].tolist()],
         'chosen_paper_units': to_paper_units(res.X[sel.index]).tolist(),
         'chosen_objectives': res.F[sel.index].tolist(),

@@ -254,8 +254,7 @@ class SimulatorNode(Node):
             self._start_active(p, car, msg.dt)
         self.get_logger().info(
             f'trip {msg.trip} (id {msg.trip_id}): k={car.k:g} N/m c={car.c:g} N s/m '
-            f'L={car.L:g} m load={car.load:g} kg, dt={msg.dt:g} s'
-            + (', active guide' if self.active else '')
+            f'L={car.L:g} m load={car.load:g} kg, dt={msg.dt:g} s' + (', active guide' if self.active else '')
         )
 
     def _start_active(self, p: dict, car: CarParameters, dt: float) -> None:
