@@ -69,10 +69,10 @@ def test_over_budget_the_child_is_killed_and_another_is_ready(
     pid = worker.pid
     assert pid is not None
     long_bag = tmp_path / 'long'
-    rec = trip(fs=512.0, cruise=600.0).recording  # ten minutes: more than a 0.5 s budget
+    rec = trip(fs=512.0, cruise=600.0).recording  # ten minutes: far more than 0.05 s (in bulk about 0.5 s)
     write_bag(long_bag, rec)
-    with pytest.raises(BagTimeout, match='longer than 0.5 s'):
-        worker.run(BagRequest(str(long_bag)), 0.5)
+    with pytest.raises(BagTimeout, match='longer than 0.05 s'):
+        worker.run(BagRequest(str(long_bag)), 0.05)
     assert gone(pid)
     assert worker.starts == 2 and worker.pid not in (None, pid)
     assert worker.run(BagRequest(str(bag)), 300).success
