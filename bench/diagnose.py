@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 
 from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, diagnose_lift, diagnose_run  # noqa: E402
 from hsehv_analysis.iso.analysis import AnalysisOptions, analyse  # noqa: E402
+from hsehv_analysis.recordings.simride import ride_recording  # noqa: E402
 from hsehv_sim.car import KLK2  # noqa: E402
 from hsehv_sim.frequencies import coupled_frequencies, damped_modes  # noqa: E402
 from hsehv_sim.motion import JerkLimitedTrip  # noqa: E402
@@ -53,7 +54,7 @@ def one(seed: int, travel: float, speed: float) -> dict:
     t0 = time.perf_counter()
     diags = [
         diagnose_run(
-            analyse(r.to_recording(f'seed {seed} run {i}'), AnalysisOptions(keep_traces=True))[0], opts
+            analyse(ride_recording(r, f'seed {seed} run {i}'), AnalysisOptions(keep_traces=True))[0], opts
         )
         for i, r in enumerate(rides)
     ]

@@ -32,6 +32,7 @@ from hsehv_analysis.iso.analysis import AnalysisOptions, analyse
 from hsehv_analysis.iso.kinematics import integrate
 from hsehv_analysis.recordings.eva import write_evimp1
 from hsehv_analysis.recordings.recording import Recording
+from hsehv_analysis.recordings.simride import ride_recording
 from hsehv_analysis.recordings.synthetic import trip
 
 REPO = Path(__file__).resolve().parents[2]
@@ -301,7 +302,7 @@ def test_simulated_rides_joints_and_first_mode() -> None:
         for d, h, s in ((1, 0.0, 1), (-1, travel, 2))
     ]
     opts = DiagnosisOptions(shoes=(car.l1, car.l2))
-    diags = [diagnose_run(run_of(r.to_recording(f'sim {i}')), opts) for i, r in enumerate(rides)]
+    diags = [diagnose_run(run_of(ride_recording(r, f'sim {i}')), opts) for i, r in enumerate(rides)]
     lift = diagnose_lift(diags, opts)
     assert diags[0].travel_m == pytest.approx(travel, abs=0.1)
     assert lift.start_heights[1] == pytest.approx(travel, abs=0.1)
@@ -438,7 +439,7 @@ def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
         for i, (d, h) in enumerate(legs)
     ]
     opts = DiagnosisOptions(shoes=(car.l1, car.l2), modes=False, start_heights=tuple(h for _, h in legs))
-    diags = [diagnose_run(run_of(r.to_recording(f'sim {i}')), opts) for i, r in enumerate(rides)]
+    diags = [diagnose_run(run_of(ride_recording(r, f'sim {i}')), opts) for i, r in enumerate(rides)]
     lift = diagnose_lift(diags, opts)
     crossings = [c['centre_height_m'] for c in rides[0].joint_crossings(min_step=0.5e-3)]
     rail_events = lift.rail_events
