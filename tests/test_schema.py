@@ -185,6 +185,7 @@ def test_control_tune_json() -> None:
 
 @pytest.mark.slow
 def test_optimise_and_identify_json(tmp_path: Path) -> None:
+    from hsehv_analysis.recordings.simride import write_ride
     from hsehv_opt.samples import write_samples
     from hsehv_opt.studies.table2 import load_table2
     from hsehv_sim.car import KLK2
@@ -211,12 +212,15 @@ def test_optimise_and_identify_json(tmp_path: Path) -> None:
         )
     )
     assert doc['schema'] == 'hsehv.optimise/1'
-    ride = simulate_ride(
-        KLK2,
-        rail=GuideRailProfile(seed=4),
-        motion=JerkLimitedTrip(travel=200.0, speed=7.0, direction=1, start_height=3.7),
-        seed=4,
-    ).write(tmp_path / 'ride.csv')
+    ride = write_ride(
+        simulate_ride(
+            KLK2,
+            rail=GuideRailProfile(seed=4),
+            motion=JerkLimitedTrip(travel=200.0, speed=7.0, direction=1, start_height=3.7),
+            seed=4,
+        ),
+        tmp_path / 'ride.csv',
+    )
     out = run_module(
         'hsehv_opt',
         'identify',
