@@ -6,8 +6,8 @@ The car runs a jerk-limited trip (:mod:`hsehv_sim.motion`) over any rail profile
 zero-phase FIR anti-alias filter, as an instrument's digital filter), and white Gaussian sensor noise
 of ``noise_rms`` is added to each axis. Axes follow ISO 18738-1: y = side to side (the model's
 horizontal axis), z = vertical (the trip's acceleration, gravity removed), x = front to back (not
-modelled: sensor noise only). ROS-free; :meth:`MeasuredRide.to_recording` gives an
-``hsehv_analysis`` recording for its bag and CSV writers.
+modelled: sensor noise only). ROS-free; ``hsehv_analysis.recordings.simride`` turns a
+ride into a recording and writes it as a bag or CSV (this package does not import the analysis).
 """
 
 from __future__ import annotations
