@@ -135,6 +135,14 @@ simulator's parameters, and the optimiser's bounds, car and Evaluate requests (o
 SHOE_DISTANCE_RANGE = (CAR_RANGES['l1'][0] + CAR_RANGES['l2'][0], CAR_RANGES['l1'][1] + CAR_RANGES['l2'][1])
 """Range of the shoe distance L = l1 + l2 [m]."""
 
+
+def car_range(name: str) -> dict[str, float]:
+    """``low=..., high=...`` of car parameter ``name`` (a key of :data:`CAR_RANGES`), as a node's
+    parameter spec takes them."""
+    low, high = CAR_RANGES[name]
+    return {'low': low, 'high': high}
+
+
 KLK2 = CarParameters(m=1535.0, J=8090.0, k=1.0e5, c=1000.0, l1=2.8, l2=3.7)
 """The KLK2 high-speed elevator of the paper's Table 1 (initial design, empty car)."""
 

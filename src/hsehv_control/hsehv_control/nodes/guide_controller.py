@@ -37,7 +37,7 @@ from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import check_readable
 from hsehv_sim.active.actuator import FORCE_LIMIT_RANGE
 from hsehv_sim.active.sensors import SensorReading
-from hsehv_sim.car import CAR_RANGES, CarParameters
+from hsehv_sim.car import CarParameters, car_range
 from hsehv_sim.errors import SimulatorError
 
 from ..controllers import CONTROLLERS, Controller, make_controller
@@ -74,8 +74,7 @@ OPTIONS = (
 
 
 def _car_spec(name: str, description: str, unit: str) -> Spec:
-    low, high = CAR_RANGES[name]
-    return Spec(name=name, description=description, unit=unit, low=low, high=high)
+    return Spec(name=name, description=description, unit=unit, **car_range(name))
 
 
 SPECS = (

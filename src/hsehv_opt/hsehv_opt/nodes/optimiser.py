@@ -62,7 +62,7 @@ from hsehv_opt.workflow import check_work, evaluate_design, run
 from hsehv_ros.entry import run as run_node
 from hsehv_ros.parameters import ParameterError, Parameters, Spec, check
 from hsehv_ros.paths import PathRefused, check_writable, open_new
-from hsehv_sim.car import CAR_RANGES, SHOE_DISTANCE_RANGE
+from hsehv_sim.car import CAR_RANGES, SHOE_DISTANCE_RANGE, car_range
 
 PROGRESS_PERIOD = 0.1
 """Shortest wall time between two progress reports of one phase [s] (at most 10 per second)."""
@@ -84,29 +84,25 @@ SPECS = (
         name='mass',
         description='empty car mass m',
         unit='kg',
-        low=CAR_RANGES['m'][0],
-        high=CAR_RANGES['m'][1],
+        **car_range('m'),
     ),
     Spec(
         name='inertia',
         description='moment of inertia J',
         unit='kg m^2',
-        low=CAR_RANGES['J'][0],
-        high=CAR_RANGES['J'][1],
+        **car_range('J'),
     ),
     Spec(
         name='rated_load',
         description='rated load for the eq 21 constraints',
         unit='kg',
-        low=CAR_RANGES['load'][0],
-        high=CAR_RANGES['load'][1],
+        **car_range('load'),
     ),
     Spec(
         name='lower_shoe_distance',
         description='l2, mass centre to lower shoes (l1 = L - l2)',
         unit='m',
-        low=CAR_RANGES['l2'][0],
-        high=CAR_RANGES['l2'][1],
+        **car_range('l2'),
     ),
     Spec(name='speed', description='rated speed', unit='m/s', low=0.01, high=30.0),
     Spec(name='amplitude', description='rail deviation amplitude A1', unit='m', low=1.0e-6, high=0.1),

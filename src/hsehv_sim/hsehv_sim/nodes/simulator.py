@@ -49,7 +49,7 @@ from hsehv_ros.stamps import from_ns, to_ns
 from ..active.actuator import FORCE_LIMIT_RANGE, ActuatorModel
 from ..active.plant import ActiveRide
 from ..active.sensors import GuideSensorModel
-from ..car import CAR_RANGES, CarParameters
+from ..car import CarParameters, car_range
 from ..errors import SimulatorError
 from ..pim import StreamingIntegrator
 from ..statespace import CarSystem, point_row
@@ -62,7 +62,7 @@ WARN_PERIOD = 5.0
 """Least wall time between two warnings of one kind about the guide controller's answers [s]."""
 
 DESIGN = tuple(
-    Spec(name=name, description=description, unit=unit, low=CAR_RANGES[name][0], high=CAR_RANGES[name][1])
+    Spec(name=name, description=description, unit=unit, **car_range(name))
     for name, description, unit in (
         ('m', 'empty car mass', 'kg'),
         ('J', 'moment of inertia about the mass centre', 'kg m^2'),
