@@ -59,14 +59,19 @@ def test_worker_process_is_killed_by_a_cancel_and_gives_the_in_process_values():
             if stop.is_set():
                 raise CancelledError('cancelled while sampling')
 
-        slow = ChunkedModel(model, check, samples_per_design(cfg), evaluator=worker)
+        # A cancel inside one long evaluation kills the worker (the whole batch is one chunk here, so
+        # the cancel cannot fall between chunks, where the worker is idle and is kept warm).
         proc = worker._proc
-        threading.Timer(0.3, stop.set).start()
         t0 = time.monotonic()
-        with pytest.raises(CancelledError, match='while sampling'):
-            slow.d1(np.repeat(x, 200, axis=0))
+        with pytest.raises(CancelledError):
+            worker.evaluate(model, np.repeat(x, 200, axis=0), 0.0, lambda: time.monotonic() - t0 > 0.3)
         print(f'[cancel] worker process killed {time.monotonic() - t0 - 0.3:.3f} s after the request')
         assert proc.poll() is not None  # killed
+        # Through ChunkedModel: the caller's message, and the evaluation stops early.
+        slow = ChunkedModel(model, check, samples_per_design(cfg), evaluator=worker)
+        threading.Timer(0.3, stop.set).start()
+        with pytest.raises(CancelledError, match='while sampling'):
+            slow.d1(np.repeat(x, 200, axis=0))
         assert slow.evaluations < 400
         again = ChunkedModel(model, lambda: None, samples_per_design(cfg), evaluator=worker)
         np.testing.assert_array_equal(again.d1(x[:1]), model.d1(x[:1]))  # a new worker
