@@ -29,7 +29,7 @@ SLOW = [
 each), a refine loop of 1000 samples per iteration, a sweep of 200 loads."""
 
 
-def _clients(node, proc):
+def _clients(node, proc, name='optimiser'):
     from hsehv_msgs.action import Optimise as OptimiseAction
     from hsehv_msgs.msg import OptimiseProgress
     from hsehv_msgs.srv import Evaluate, Optimise
@@ -37,27 +37,46 @@ def _clients(node, proc):
     from std_srvs.srv import Trigger
 
     clients = {
-        'optimise': node.create_client(Optimise, '/optimiser/optimise'),
-        'evaluate': node.create_client(Evaluate, '/optimiser/evaluate'),
-        'cancel': node.create_client(Trigger, '/optimiser/cancel'),
+        'optimise': node.create_client(Optimise, f'/{name}/optimise'),
+        'evaluate': node.create_client(Evaluate, f'/{name}/evaluate'),
+        'cancel': node.create_client(Trigger, f'/{name}/cancel'),
     }
     progress: list = []
-    node.create_subscription(OptimiseProgress, '/optimiser/progress', progress.append, 1000)
+    node.create_subscription(OptimiseProgress, f'/{name}/progress', progress.append, 1000)
     ok = node.spin_until(lambda: all(c.service_is_ready() for c in clients.values()), 30.0)
     assert ok, f'services did not appear; node output:\n{proc.output()}'
-    clients['action'] = ActionClient(node, OptimiseAction, '/optimiser/optimise_action')
+    clients['action'] = ActionClient(node, OptimiseAction, f'/{name}/optimise_action')
     assert clients['action'].wait_for_server(timeout_sec=20.0), (
-        'no /optimiser/optimise_action\n' + proc.output()
+        f'no /{name}/optimise_action\n' + proc.output()
     )
     node.progress = progress
     node.proc = proc
+    node.optimiser_name = name
     return node, clients
 
 
+@pytest.fixture(scope='module')
+def shared_optimiser(module_start_node, module_rclpy_node):
+    # a name of its own: tests that start their own optimiser run beside it
+    proc = module_start_node('hsehv_opt', 'optimiser', '--ros-args', '-r', '__node:=shared_optimiser')
+    return _clients(module_rclpy_node, proc, 'shared_optimiser')
+
+
 @pytest.fixture
-def optimiser(start_node, rclpy_node):
-    """The node with its defaults, clients of its services and action, the progress topic."""
-    return _clients(rclpy_node, start_node('hsehv_opt', 'optimiser'))
+def optimiser(shared_optimiser):
+    """The node with its defaults, clients of its services and action, the progress topic: one node
+    for the module's tests (each starts with an idle node and an empty progress list), so that every
+    test after the first also shows that the node kept serving after what the others sent it."""
+    from std_srvs.srv import Trigger
+
+    node, cl = shared_optimiser
+    assert node.proc.proc.poll() is None, node.proc.output()[-2000:]
+    node.progress.clear()
+    yield node, cl
+    # idle for the next test: a run a failed test left behind is cancelled
+    res = call(node, cl['cancel'], Trigger.Request(), timeout=30.0)
+    if res.success:
+        time.sleep(1.0)
 
 
 @pytest.fixture
@@ -258,8 +277,11 @@ def test_progress_keeps_up_with_a_default_qos_subscriber(optimiser):
 
     node, cl = optimiser
     echo: list = []
-    node.create_subscription(OptimiseProgress, '/optimiser/progress', echo.append, QoSProfile(depth=10))
+    node.create_subscription(
+        OptimiseProgress, f'/{node.optimiser_name}/progress', echo.append, QoSProfile(depth=10)
+    )
     time.sleep(1.0)  # both new subscriptions matched before the run
+    node.progress.clear()  # nothing of an earlier test's run
     res = call(node, cl['optimise'], optimise_request(generations=800, population=20), timeout=120.0)
     assert res.success, res.message
     assert node.spin_until(lambda: echo and echo[-1].phase == 'done', 10.0)

@@ -69,6 +69,20 @@ def test_defaults_from_yaml(config):
         close(node, context)
 
 
+def test_a_renamed_node_keeps_its_package_defaults(config):
+    """``ros2 run ... --ros-args -r __node:=left_car`` (two of one node in a graph): the defaults are
+    still the executable's, from the section named after its config file."""
+    context = rclpy.Context()
+    rclpy.init(args=['--ros-args', '-r', '__node:=left_car', '-p', 'samples:=7'], context=context)
+    node = Node('demo', context=context)
+    try:
+        assert node.get_name() == 'left_car'
+        params = Parameters(node, SPECS, package='unused', config_file=config)
+        assert params.values['samples'] == 7 and params.values['mode'] == 'fast'
+    finally:
+        close(node, context)
+
+
 def test_integer_for_float_at_start_and_at_run_time(config):
     node, params, context = make(config, 'time_scale:=2')
     try:
