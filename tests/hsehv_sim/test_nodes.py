@@ -446,3 +446,54 @@ def test_restarted_rail_profile_is_not_a_second_publisher(start_node, rclpy_node
     time.sleep(2.0)
     for node in (sim, second):
         assert 'publishers on /shoe_excitation' not in node.output(), node.output()
+
+
+def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
+    """A rail_profile whose trip is all published (no repeat) stops its 5 ms publishing tick (idle,
+    it spun about 15 % of a core at time_scale 1000 and took that from the active guide's lockstep
+    loop); ~/start_trip and a change to repeat:=true start it again."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter as RclpyParameter
+
+    from hsehv_sim.nodes.rail_profile import RailProfileNode
+
+    context = rclpy.context.Context()
+    rclpy.init(
+        context=context,
+        domain_id=ros_domain,
+        args=ros_args(
+            'motion.type:=constant',
+            'motion.speed:=7.0',
+            'motion.duration:=0.2',
+            'time_scale:=1000.0',
+            'wait_for:=[shoe_excitation=0]',
+            'pause:=0.0',
+        ),
+    )
+    executor = SingleThreadedExecutor(context=context)
+    node = RailProfileNode(context=context)
+    executor.add_node(node)
+
+    def spin_until(predicate, timeout: float = 30.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not predicate():
+            executor.spin_once(timeout_sec=0.01)
+        return predicate()
+
+    def sent() -> bool:
+        return node.trip is not None and node.trip['next'] >= node.trip['t'].size
+
+    try:
+        assert spin_until(lambda: node.trip_number == 1 and sent())
+        assert spin_until(node.timer.is_canceled, 5.0), 'the tick still runs with nothing to publish'
+        response = node._on_start_trip(Trigger.Request(), Trigger.Response())
+        assert response.success, response.message
+        assert not node.timer.is_canceled()
+        assert spin_until(lambda: node.trip_number == 2 and sent())
+        assert spin_until(node.timer.is_canceled, 5.0)
+        assert node.set_parameters([RclpyParameter('repeat', value=True)])[0].successful
+        assert spin_until(lambda: node.trip_number >= 3), 'repeat:=true did not start the next trip'
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)

@@ -35,7 +35,9 @@ from ..motion import motion_from_config
 from ..rail import profile_from_config
 
 TICK = 0.005
-"""Wall period of the publishing timer [s]; each tick publishes every sample that is due."""
+"""Wall period of the publishing timer [s]; each tick publishes every sample that is due. The timer
+is cancelled while there is nothing to do (the trip all published, no repeat, no trip waiting to
+start; an idle tick costs a share of a core) and reset by ~/start_trip and by a parameter change."""
 GRAPH_PERIOD = 1.0
 """Wall period of the graph checks (a second publisher on shoe_excitation) [s]."""
 SETTLE = 0.5
@@ -275,8 +277,8 @@ def build_trip(p: dict):
 class RailProfileNode(Node):
     """Publishes the excitation of one trip after another."""
 
-    def __init__(self):
-        super().__init__('rail_profile')
+    def __init__(self, **kwargs):
+        super().__init__('rail_profile', **kwargs)
         self.params = Parameters(
             self, SPECS, package='hsehv_sim', config_file='rail_profile.yaml', on_change=self._check
         )
@@ -295,12 +297,13 @@ class RailProfileNode(Node):
         self.timer = self.create_timer(TICK, self._on_tick)
         self.create_timer(GRAPH_PERIOD, self._check_graph)
 
-    @staticmethod
-    def _check(values: dict) -> str | None:
+    def _check(self, values: dict) -> str | None:
         try:
             build_trip(values)
         except (SimulatorError, ValueError) as exc:  # PathRefused is a ValueError
             return one_line(exc)
+        if hasattr(self, 'timer'):
+            self.timer.reset()  # repeat:=true may have given the idle node something to do
         return None
 
     # -- trips ------------------------------------------------------------------------------------
@@ -329,6 +332,7 @@ class RailProfileNode(Node):
             'scale': float(p['time_scale']),
         }
         self.next_repeat_wall = None
+        self.timer.reset()
         msg = (
             f'trip {self.trip_number} (id {self.trip_id}): {n} samples, {motion.duration:.2f} s at '
             f'{1 / dt:g} Hz, time scale {self.trip["scale"]:g}'
@@ -416,18 +420,21 @@ class RailProfileNode(Node):
                 self.get_logger().error(f'cannot start trip 1: {one_line(exc)}')
         trip = self.trip
         if trip is None:
+            if not self.pending_auto_start:
+                self.timer.cancel()  # idle until ~/start_trip
             return
         n = trip['t'].size
         if trip['next'] >= n:
-            if self.params['repeat']:
-                if self.next_repeat_wall is None:
-                    self.next_repeat_wall = time.monotonic() + float(self.params['pause'])
-                elif time.monotonic() >= self.next_repeat_wall:
-                    try:
-                        self.start_trip()
-                    except (SimulatorError, ValueError) as exc:
-                        self.next_repeat_wall = None
-                        self.get_logger().error(f'cannot start the next trip: {one_line(exc)}')
+            if not self.params['repeat']:
+                self.timer.cancel()  # idle until ~/start_trip or repeat:=true
+            elif self.next_repeat_wall is None:
+                self.next_repeat_wall = time.monotonic() + float(self.params['pause'])
+            elif time.monotonic() >= self.next_repeat_wall:
+                try:
+                    self.start_trip()
+                except (SimulatorError, ValueError) as exc:
+                    self.next_repeat_wall = None
+                    self.get_logger().error(f'cannot start the next trip: {one_line(exc)}')
             return
         due = (time.monotonic() - trip['wall0']) * trip['scale']
         block = int(self.params['samples_per_message'])
