@@ -113,3 +113,41 @@ def test_a_bad_sample_does_not_poison_the_controller(name):
     assert np.all(np.isfinite(ctl.step(bad)))
     f = ctl.step(reading(ay=0.01, gap=(1e-4,) * 4))
     assert np.all(np.isfinite(f)) and np.max(np.abs(f)) <= 300.0
+
+
+@pytest.mark.parametrize('name', ['lqr', 'lqr_map'])
+def test_lqr_step_is_its_kalman_update_regulator_and_prediction(name):
+    """The one-product step equals the textbook form: xf = X + K (meas - H X), c = clip(-G xf),
+    X' = aa xf + ba c; through the first sample (estimate from the gaps), saturation and a bad sample."""
+    ctl = make_controller(name, car=KLK2, dt=DT, force_limit=20.0, rail_map=FLAT_MAP)
+    x = np.zeros(ctl.na)
+    started = False
+    rng = np.random.default_rng(1)
+    saturated = 0
+    for i in range(2000):
+        r = reading(ay=rng.normal(0, 0.05), gap=rng.normal(0, 1e-3, 4), height=5.0 + 0.007 * i)
+        if i == 700:
+            r.ay = float('nan')
+        f = ctl.step(r)
+        meas = np.array([r.ay, r.atheta, *r.gap])
+        if not np.all(np.isfinite(meas)):
+            meas = ctl.h_aug @ x
+        elif not started:
+            x[4:8] = r.gap
+            started = True
+        xf = x + ctl.k_aug @ (meas - ctl.h_aug @ x)
+        c = np.clip(-(ctl.gain @ xf), -20.0, 20.0)
+        x = ctl.aa @ xf + ctl.ba @ c
+        np.testing.assert_allclose(f, c, rtol=0, atol=1e-9)
+        saturated += int(np.max(np.abs(c)) == 20.0)
+    assert saturated > 10
+
+
+def test_lqr_recovers_from_a_bad_first_sample():
+    """A non-finite first reading is predicted over; the estimate starts at the first good one
+    (before, its NaN gaps seeded the estimate and every later answer was NaN)."""
+    ctl = make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0)
+    assert np.all(np.isfinite(ctl.step(reading(ay=float('nan'), gap=(np.nan,) * 4))))
+    for _ in range(20):
+        f = ctl.step(reading(ay=0.01, gap=(1e-4,) * 4))
+    assert np.all(np.isfinite(f)) and np.max(np.abs(f)) > 0.0

@@ -343,6 +343,11 @@ class LQG(Controller):
         self.delay = d
         self.n = n
         self.na = na
+        # one sample as one product: with xf = (I - K_aug H_aug) X + K_aug meas, fb = -gain xf and
+        # X' = aa xf + ba fb, [fb; X'] = step_matrix [X; meas] (a command clipped adds ba (clip - fb))
+        update = np.hstack([np.eye(na) - self.k_aug @ self.h_aug, self.k_aug])
+        self.step_matrix = np.vstack([-gain, aa - ba @ gain]) @ update
+        self.buffer = np.zeros(na + 6)  # [X; meas] of the sample
         if self.uses_map:
             MapFeedforward.design(self)
 
@@ -356,22 +361,35 @@ class LQG(Controller):
         if self.uses_map:
             gap = gap - self.rail_map.at(reading.car_height)
             ff = MapFeedforward.feedforward(self, reading)
-        meas = np.array([reading.ay, reading.atheta, gap[0], gap[1], gap[2], gap[3]])
-        if not math.isfinite(float(meas @ meas)) or (ff is not None and not math.isfinite(float(ff @ ff))):
+        na = self.na
+        v = self.buffer
+        v[:na] = self.x
+        v[na] = reading.ay
+        v[na + 1] = reading.atheta
+        v[na + 2 :] = gap
+        meas = v[na:]
+        # sums of Python floats: NaN or inf anywhere (or an absurd size) is not finite; ndarray.dot and
+        # tolist, not @ and reductions, which cost several times more on arrays this small
+        if not math.isfinite(sum(meas.tolist())) or (ff is not None and not math.isfinite(sum(ff.tolist()))):
             # a bad sample (a sensor or the drive out): predict without it, no feedforward
-            meas = self.h_aug @ self.x
+            meas[:] = self.h_aug.dot(self.x)
             ff = None if ff is None else np.zeros(4)
-        if not self.started:
+        elif not self.started:
             # first sample: start the estimate from the gaps (rail at the shoes, car centred)
-            self.x[4:8] = gap
+            v[4:8] = gap
             self.started = True
-        xf = self.x + self.k_aug @ (meas - self.h_aug @ self.x)
-        fb = -(self.gain @ xf)
-        # the model's input is the feedback part, clipped (the feedforward cancels the mapped rail,
-        # which is not in the model)
-        fb_clipped = self.clip(fb)
-        self.x = self.aa @ xf + self.ba @ fb_clipped
-        return fb_clipped if ff is None else self.clip(fb + ff)
+        out = self.step_matrix.dot(v)
+        fb = out[:4]
+        self.x = out[4:]
+        lim = self.force_limit
+        command = fb.tolist()
+        if max(command) > lim or min(command) < -lim:
+            # the model's input is the feedback part, clipped (the feedforward cancels the mapped
+            # rail, which is not in the model)
+            clipped = self.clip(fb)
+            self.x += self.ba.dot(clipped - fb)
+            fb = clipped
+        return fb if ff is None else self.clip(fb + ff)
 
 
 class LQGMap(LQG):
