@@ -69,7 +69,7 @@ class ActuatorModel:
         if c.shape != (4,):
             msg = f'an actuator command needs 4 forces, got {c.size}'
             raise ValueError(msg)
-        if not math.isfinite(float(c @ c)):  # one reduction: any NaN or inf (or an absurd size)
+        if not math.isfinite(sum(c.tolist())):  # Python floats: any NaN or inf (or an absurd size)
             msg = 'non-finite actuator command'
             raise ValueError(msg)
         if self.delay_samples:
@@ -77,4 +77,7 @@ class ActuatorModel:
             c = self.queue.popleft()
         self.state = self.pole * self.state + (1.0 - self.pole) * c
         lim = self.force_limit
+        state = self.state.tolist()
+        if max(state) <= lim and min(state) >= -lim:  # within the limit: no clipping needed
+            return self.state.copy()
         return np.minimum(np.maximum(self.state, -lim), lim)

@@ -120,6 +120,10 @@ class ActiveRide:
         # accelerations [y'', theta''] = acc @ [z, w, f]; next state = step @ [z, w0, w1, f]
         self.acc = np.hstack([sys_.h[2:, :], self.load[2:, :], sys_.rf[2:, :]])
         self.step_matrix = np.hstack([self.t_matrix, self.p0, self.p1, self.pf])
+        # per-sample work on arrays of 2-20 values: ndarray.dot into preallocated operands and
+        # Python-float checks (``@``, concatenate and reductions cost several times more at this size)
+        self._step_in = np.zeros(24)  # [z, w0, w1, f]
+        self._acc_in = np.zeros(16)  # [z, w, f]
 
     def start(self, *, u: np.ndarray, v: np.ndarray, height: float, speed: float) -> SensorReading:
         """Begin a run at rest or equilibrium under the rail deviation u [m] and rate v [m/s] of shoes 1-4."""
@@ -134,16 +138,25 @@ class ActiveRide:
         return self._read()
 
     def _sample(self, u, v, height, speed) -> None:
-        self.w = np.concatenate(
-            [np.asarray(u, dtype=float).reshape(4), np.asarray(v, dtype=float).reshape(4)]
-        )
-        self.u = self.w[:4]
-        self.v = self.w[4:]
+        w = np.empty(8)
+        w[:4] = u
+        w[4:] = v
+        self.w = w
+        self.u = w[:4]
+        self.v = w[4:]
         self.height = float(height)
         self.speed = float(speed)
 
+    def _accel(self, f: np.ndarray) -> np.ndarray:
+        """[y'', theta''] of the current state and rail with the force f acting."""
+        x = self._acc_in
+        x[:4] = self.z
+        x[4:12] = self.w
+        x[12:] = f
+        return self.acc.dot(x)
+
     def _read(self) -> SensorReading:
-        accel = self.acc @ np.concatenate([self.z, self.w, self.f])
+        accel = self._accel(self.f)
         self.reading = self.sensors.read(
             state=self.z, accel=accel, rail_u=self.u, car_height=self.height, car_speed=self.speed
         )
@@ -151,11 +164,12 @@ class ActiveRide:
 
     def _apply(self, command) -> np.ndarray:
         cmd = None if command is None else np.asarray(command, dtype=float).reshape(-1)
-        if cmd is None or cmd.shape != (4,) or not math.isfinite(float(cmd @ cmd)):
+        # a sum of Python floats: any NaN or inf (or an absurd size) is not finite
+        if cmd is None or cmd.shape != (4,) or not math.isfinite(sum(cmd.tolist())):
             self.missing += 1
             cmd = np.zeros(4)
         f = self.actuator.push(cmd)
-        accel = self.acc @ np.concatenate([self.z, self.w, f])
+        accel = self._accel(f)
         rd = self.reading
         self.rows.append((self.height, self.speed, self.w, f, cmd, self.z, accel, rd.ay, rd.atheta, rd.gap))
         return f
@@ -166,9 +180,13 @@ class ActiveRide:
             msg = 'advance() before start()'
             raise RuntimeError(msg)
         f = self._apply(command)
-        w0 = self.w
+        x = self._step_in
+        x[:4] = self.z
+        x[4:12] = self.w
         self._sample(u, v, height, speed)
-        self.z = self.step_matrix @ np.concatenate([self.z, w0, self.w, f])
+        x[12:20] = self.w
+        x[20:] = f
+        self.z = self.step_matrix.dot(x)
         self.f = f
         return self._read()
 

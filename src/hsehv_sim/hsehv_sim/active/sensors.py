@@ -99,15 +99,16 @@ class GuideSensorModel:
     ) -> SensorReading:
         """Reading for the true state [y, theta, y', theta'], accelerations [y'', theta''] and
         rail deviation at shoes 1-4 ``rail_u`` [m]."""
-        z = np.asarray(state, dtype=float)
-        a = np.asarray(accel, dtype=float)
+        z = np.asarray(state, dtype=float).tolist()
+        a = np.asarray(accel, dtype=float).tolist()
         noise = self._noise()
         gap = np.asarray(rail_u, dtype=float) - (z[0] - self.offsets * z[1]) + noise[2:]
+        n = noise[:2].tolist()
         return SensorReading(
             dt=self.dt,
             car_height=float(car_height),
             car_speed=float(car_speed),
-            ay=float(a[0] + noise[0]),
-            atheta=float(a[1] + noise[1]),
+            ay=a[0] + n[0],
+            atheta=a[1] + n[1],
             gap=gap,
         )
