@@ -25,7 +25,9 @@ or a non-finite answer: zero force is commanded for that sample, counted (CarSta
 ``force_missing``) and warned (throttled); after MISSES_TO_PASSIVE answers in a row that did not come,
 the rest of the trip rides passive without waiting (a controller killed mid-trip cannot stall the
 graph). Stale answers (an earlier sample's) are discarded and counted. CarState carries the force
-that acted on the car at each sample (``force``) and ``active = true``.
+that acted on the car at each sample (``force``) and ``active = true``. The Imu of a sample is
+published while the controller works on the next one; the excitation callback of an active trip
+takes the blocks already received itself (up to DRAIN_PERIOD), without an executor round each.
 """
 
 from __future__ import annotations
@@ -60,6 +62,10 @@ MISSES_TO_PASSIVE = 2
 """Answers in a row that did not come within answer_timeout before the rest of the trip rides passive."""
 WARN_PERIOD = 5.0
 """Least wall time between two warnings of one kind about the guide controller's answers [s]."""
+DRAIN_PERIOD = 0.05
+"""Longest wall time the excitation callback of an active trip goes on taking the blocks already
+received before it returns to the executor (timers, parameter services) [s]: one executor round per
+block cost about as much as the block's ten round trips' own Python work."""
 
 DESIGN = tuple(
     Spec(name=name, description=description, unit=unit, **car_range(name))
@@ -276,6 +282,8 @@ class SimulatorNode(Node):
         self.meta: list[tuple[int, float, float, float, bool]] = []
         self.misses_in_row = 0
         self.given_up = False
+        self.imu_out = 0  # rows of the ride whose Imu is published
+        self.floor: list[float] = []  # floor acceleration of the rows published as Imu, not yet in a CarState
         self.ask = GuideSensors()
         self.ask.header.frame_id = self.frame_id
         self.ask.dt = float(dt)
@@ -306,6 +314,19 @@ class SimulatorNode(Node):
         self.state_pub.publish(st)
 
     def _on_excitation(self, msg: ShoeExcitation) -> None:
+        self._excitation(msg)
+        end = time.monotonic() + DRAIN_PERIOD
+        while self.active and self.open and time.monotonic() < end:
+            try:
+                with self.sub.handle:
+                    got = self.sub.handle.take_message(ShoeExcitation, False)
+            except Exception:  # the node is going down: the executor stops too
+                return
+            if got is None:
+                return
+            self._excitation(got[0])
+
+    def _excitation(self, msg: ShoeExcitation) -> None:
         count = len(msg.trip_time)
         u = np.asarray(msg.displacement, dtype=float)
         u_dot = np.asarray(msg.velocity, dtype=float)
@@ -437,6 +458,7 @@ class SimulatorNode(Node):
         ask.atheta = reading.atheta
         ask.gap = reading.gap
         self.sensors_pub.publish(ask)
+        self._publish_imus()  # while the controller works out its answer
         sec, nsec = ask.header.stamp.sec, ask.header.stamp.nanosec
         take = self.force_sub.take_within
         end = time.monotonic() + self.answer_timeout
@@ -446,7 +468,7 @@ class SimulatorNode(Node):
                 break
             if got.sequence == sequence and got.header.stamp.sec == sec and got.header.stamp.nanosec == nsec:
                 force = got.force
-                if not math.isfinite(float(force @ force)):
+                if not math.isfinite(sum(force.tolist())):  # Python floats: any NaN or inf
                     s['non_finite'] += 1
                     log.warning(
                         f'non-finite guide force for sample {sequence} of trip {self.trip}: zero force held '
@@ -480,8 +502,11 @@ class SimulatorNode(Node):
         first, end = self.rows_out, len(rows)
         if end <= first:
             return
+        self._publish_imus()
         meta, self.meta = self.meta[: end - first], self.meta[end - first :]
         n = end - first
+        floor_acc = np.array(self.floor[:n])
+        del self.floor[:n]
         z = np.empty((n, 4))
         acc = np.empty((n, 2))
         force = np.empty((n, 4))
@@ -491,15 +516,6 @@ class SimulatorNode(Node):
             force[j] = row[3]
             z[j] = row[5]
             acc[j] = row[6]
-        floor_acc = acc @ self.row
-        imu = self.imu
-        stamp = imu.header.stamp
-        for j in range(n):
-            stamp.sec, stamp.nanosec = divmod(meta[j][0], 1_000_000_000)
-            imu.angular_velocity.x = float(z[j, 3])
-            imu.linear_acceleration.y = float(floor_acc[j])
-            imu.linear_acceleration.z = meta[j][3]
-            self.imu_pub.publish(imu)
         self.next_stamp_ns = meta[-1][0] + int(round(self.dt * 1e9))
         st = CarState()
         st.header.stamp = from_ns(meta[0][0])
@@ -523,6 +539,29 @@ class SimulatorNode(Node):
         st.force_missing = sum(1 for m in meta if m[4])
         self.state_pub.publish(st)
         self.rows_out = end
+
+    def _publish_imus(self) -> None:
+        """Publish the Imu of every completed row of the ride not yet published (one per sample)."""
+        rows = self.ride.rows
+        first, end = self.imu_out, len(rows)
+        if first >= end:
+            return
+        imu = self.imu
+        stamp = imu.header.stamp
+        meta, base = self.meta, self.rows_out
+        point = self.row.tolist()
+        for k in range(first, end):
+            row = rows[k]
+            m = meta[k - base]
+            acc = row[6].tolist()
+            floor = acc[0] * point[0] + acc[1] * point[1]
+            self.floor.append(floor)
+            stamp.sec, stamp.nanosec = divmod(m[0], 1_000_000_000)
+            imu.angular_velocity.x = float(row[5][3])
+            imu.linear_acceleration.y = floor
+            imu.linear_acceleration.z = m[3]
+            self.imu_pub.publish(imu)
+        self.imu_out = end
 
     def _reject(self, msg: ShoeExcitation, reason: str) -> None:
         self.stats['rejected'] += 1
