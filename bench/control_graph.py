@@ -13,6 +13,9 @@ Prints one JSON object:
   mismatched plant, default actuator) through the graph and through
   ``hsehv_control.evaluate.evaluate`` in this process: relative difference of Wd A95 and max pk-pk,
   largest difference of the applied forces [N], samples unanswered.
+- ``cpu_us_per_round_trip``: per controller, the CPU time (all threads, from /proc) of the simulator,
+  the guide_controller and rail_profile between the first and the last CarState block, per sample
+  [us]: what the loop costs, which a loaded machine inflates less than the wall rate.
 - ``bare_echo_round_trips_per_s``: a bare echo over the same QoS between two processes (no plant, no
   controller, nothing else published): what DDS and the scheduler of this machine allow at the time;
   with ``load_average_1min`` it tells a loaded machine from a slow loop.
@@ -50,6 +53,13 @@ SPEED = 7.0
 SEED = 3
 
 
+def cpu_seconds(pid: int) -> float:
+    """CPU time (user + system, all threads) of a running process [s]."""
+    with open(f'/proc/{pid}/stat') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def graph_ride(controller: str, travel: float, log_dir: Path) -> dict:
     """One constant-speed ride through the graph; the CarState blocks and the wall time of the loop."""
     import rclpy
@@ -62,20 +72,28 @@ def graph_ride(controller: str, travel: float, log_dir: Path) -> dict:
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     node = rclpy.create_node('bench_control_graph', context=context)
     blocks: list[tuple[float, CarState]] = []
-    node.create_subscription(
-        CarState, 'car/state', lambda m: blocks.append((time.monotonic(), m)), STREAM_QOS
-    )
+    procs: dict[str, int] = {}
+    cpu: list[dict[str, float]] = []  # CPU of each node at the first and at the last block [s]
+
+    def on_state(m: CarState) -> None:
+        if not blocks or m.trip_end:
+            cpu.append({name: cpu_seconds(pid) for name, pid in procs.items()})
+        blocks.append((time.monotonic(), m))
+
+    node.create_subscription(CarState, 'car/state', on_state, STREAM_QOS)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     spin = threading.Thread(target=executor.spin, daemon=True)
     spin.start()
     graph = Graph(log_dir=log_dir / controller, env=dict(os.environ))
     try:
-        graph.start(
+        procs['simulator'] = graph.start(
             'hsehv_sim', 'simulator', m=PLANT.m, k=PLANT.k, c=PLANT.c, active=True, answer_timeout=5.0
-        )
-        graph.start('hsehv_control', 'guide_controller', controller=controller)
-        graph.start(
+        ).proc.pid
+        procs['guide_controller'] = graph.start(
+            'hsehv_control', 'guide_controller', controller=controller
+        ).proc.pid
+        procs['rail_profile'] = graph.start(
             'hsehv_sim',
             'rail_profile',
             **{
@@ -88,7 +106,7 @@ def graph_ride(controller: str, travel: float, log_dir: Path) -> dict:
                 'wait_for': ['shoe_excitation=1', 'car/state=1', 'guide/sensors=1'],
                 'wait_timeout': 300.0,
             },
-        )
+        ).proc.pid
         end = time.monotonic() + 1800.0
         while time.monotonic() < end and not any(m.trip_end for _, m in blocks):
             time.sleep(0.05)
@@ -117,6 +135,11 @@ def graph_ride(controller: str, travel: float, log_dir: Path) -> dict:
         'ride': ride,
         'samples': n,
         'round_trips_per_s': (n - first) / wall if wall > 0 else float('nan'),
+        'cpu_us_per_round_trip': {
+            name: round((cpu[-1][name] - cpu[0][name]) / (n - first) * 1e6, 1)
+            for name in procs
+            if name in cpu[0] and name in cpu[-1]
+        },
         'unanswered': int(sum(m.force_missing for m in samples)),
         'problems': problems,
     }
@@ -205,6 +228,7 @@ def main() -> None:
             runs[controller] = graph_ride(controller, travel, Path(tmp))
             rates[controller] = round(runs[controller]['round_trips_per_s'], 1)
     out['lockstep_round_trips_per_s'] = rates
+    out['cpu_us_per_round_trip'] = {c: run['cpu_us_per_round_trip'] for c, run in runs.items()}
     out['bare_echo_round_trips_per_s'] = round(transport_baseline(500 if args.quick else 2000), 1)
     ref = evaluate(
         car=KLK2,
