@@ -270,3 +270,70 @@ def test_zstd_compressed_bags_same_result(monkeypatch: pytest.MonkeyPatch, tmp_p
     slow, fast, taken = both(monkeypatch, bag)
     assert taken == (0 if mode == CompressionMode.MESSAGE else 2)
     assert fast == slow
+
+
+def _vm_steps_to_open(path: Path) -> int:
+    """SQLite virtual-machine steps (in thousands) that opening the bag with open_bag takes."""
+    import apsw
+
+    steps = [0]
+
+    def hook(conn: Any) -> None:
+        def tick() -> bool:
+            steps[0] += 1
+            return False  # go on
+
+        conn.set_progress_handler(tick, 1000)
+
+    apsw.connection_hooks.append(hook)
+    try:
+        bagreader.open_bag(path).reader.close()
+    finally:
+        apsw.connection_hooks.remove(hook)
+    return steps[0]
+
+
+def test_opening_an_sqlite3_bag_does_not_read_its_messages(tmp_path: Path) -> None:
+    """rosbags' sqlite3 open counts every topic's messages (a scan of the whole table: 2 s of an hour's
+    bag, more than its raw iteration); in a bag folder the counts are metadata.yaml's, so opening costs
+    the same for 200 messages as for 40,000, and the counts are still right."""
+    rows = _imu_rows(trips=1)
+    small = _write(tmp_path / 'small', 'sqlite3', rows[:200])
+    big = _write(tmp_path / 'big', 'sqlite3', rows * 7)
+    assert len(rows) * 7 >= 40000
+    steps_small, steps_big = _vm_steps_to_open(small), _vm_steps_to_open(big)
+    assert steps_big <= steps_small + 5, (steps_small, steps_big)
+    bag = bagreader.open_bag(big)
+    try:
+        assert [c.msgcount for c in bag.reader.connections] == [len(rows) * 7]
+    finally:
+        bag.reader.close()
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_two_acceleration_topics_interleaved_same_result(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, storage: str
+) -> None:
+    """Two Imu topics written message by message in turn, a sound topic among them: each topic's stream
+    alone, in bulk and message by message."""
+    ts = typestore()
+    rows = _imu_rows(edit=_frame_change, sound_every=70)
+    w = Writer(tmp_path / 'two', version=9, storage_plugin=STORAGES[storage])
+    with w:
+        conns = {
+            'acc': w.add_connection('/car/imu', IMU, typestore=ts),
+            'acc2': w.add_connection('/car/imu2', IMU, typestore=ts),
+            'snd': w.add_connection('/car/sound', FLOAT64, typestore=ts),
+        }
+        for kind, log, raw in rows:
+            w.write(conns[kind], log, raw)
+            if kind == 'acc':  # the second sensor: the same motion, half as strong, 1 us later
+                msg = ts.deserialize_cdr(raw, IMU)
+                a = msg.linear_acceleration
+                a.x, a.y, a.z = a.x / 2, a.y / 2, a.z / 2
+                w.write(conns['acc2'], log + 1000, bytes(ts.serialize_cdr(msg, IMU)))
+    for kw in ({'topic': '/car/imu'}, {'topic': '/car/imu2', 'sound_topic': '/car/sound'}, {}):
+        slow, fast, taken = both(monkeypatch, tmp_path / 'two', **kw)
+        assert taken == 3 and fast == slow  # the CLI's reader of each stream and this test's
+    doc = json.loads(fast)
+    assert len(doc[0]['streams']) == 2 and all(s['runs'] for s in doc[0]['streams'])

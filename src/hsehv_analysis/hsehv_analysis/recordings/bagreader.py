@@ -31,7 +31,7 @@ from rosbags.typesys.store import Typestore
 
 from hsehv_analysis.errors import RecordingError, TopicNotFoundError, UnsupportedFormatError
 from hsehv_analysis.iso.clock import StreamClock
-from hsehv_analysis.recordings.bulkread import Batch, Batches, bulk_blocks
+from hsehv_analysis.recordings.bulkread import BagReader, Batch, Batches, bulk_blocks
 from hsehv_analysis.recordings.cdr import Encoding, decode_batch, decode_carstate
 from hsehv_analysis.recordings.recording import Recording, parse_axes
 from hsehv_analysis.recordings.repair import CrashedBag, RepairError, needs_recovery, storage_file
@@ -98,7 +98,7 @@ def open_bag(path: Path) -> OpenBag:
                 reader = CrashedBag(path)
                 warnings.append(reader.warning)
         else:
-            reader = Reader2(path)
+            reader = BagReader(path)  # rosbags' Reader; an sqlite3 file opened without counting messages
             reader.open()
     except RepairError:
         raise

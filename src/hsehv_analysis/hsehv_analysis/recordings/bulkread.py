@@ -28,8 +28,10 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.interfaces import Connection
+from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
 from rosbags.rosbag2 import Reader as Reader2
+from rosbags.rosbag2.errors import ReaderError
+from rosbags.rosbag2.metadata import parse_qos
 from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.rosbag2.storage_mcap import ChunkInfo, McapReader, decompress, read_exact, read_sized, skip_sized
 from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
@@ -110,6 +112,70 @@ class _Sound:
             if last[-1] >= 0:
                 self.level = float(vals[last[-1]])
         return Block(buf, starts[acc], sizes[acc], log[acc], level, np.asarray(bad, dtype=np.int64))
+
+
+class FolderSqlite3(Sqlite3Reader):
+    """rosbags' sqlite3 storage as the file of a bag folder, opened without reading its messages.
+
+    rosbags' open counts every topic's messages and takes the file's time range: the count is a join
+    that reads the whole messages table (about 2 s for an hour at 512 Hz, longer than iterating it).
+    In a bag folder neither is used: the bag's counts and times are metadata.yaml's
+    (``DirectoryReader``), the storage's connections are matched by topic, type and digest only. So
+    this storage reads the schema, topics and message definitions as rosbags does and no message:
+    its connections' ``msgcount`` is -1 (not counted), its ``metadata`` rosbags' empty one.
+    """
+
+    def _open(self) -> None:
+        assert self.dbconn is not None
+        cur = self.dbconn.cursor()
+        tables = cur.execute(
+            'SELECT count(*) FROM sqlite_master WHERE type="table" AND name IN ("messages", "topics")'
+        ).fetchone()
+        if tables is None or tables[0] != 2:
+            msg = f'Cannot open database {self.path} or database missing tables.'
+            raise ReaderError(msg)
+        if cur.execute('PRAGMA table_info(schema)').fetchall():
+            schema = (cur.execute('SELECT schema_version FROM schema').fetchone() or (-1,))[0]
+        elif any(x[1] == 'offered_qos_profiles' for x in cur.execute('PRAGMA table_info(topics)')):
+            schema = 2
+        else:
+            schema = 1
+        defs: dict[str, MessageDefinition] = {}
+        if schema >= 4:
+            fmts = {'ros2msg': MessageDefinitionFormat.MSG, 'ros2idl': MessageDefinitionFormat.IDL}
+            for name, enc, text, _ in cur.execute(
+                'SELECT topic_type, encoding, encoded_message_definition, type_description_hash '
+                'FROM message_definitions ORDER BY id'
+            ):
+                defs.setdefault(name, MessageDefinition(fmts[enc], text))
+        none = MessageDefinition(MessageDefinitionFormat.NONE, '')
+        cols = ['id', 'name', 'type', 'serialization_format']
+        cols += ['offered_qos_profiles'] if schema >= 2 else []
+        cols += ['type_description_hash'] if schema >= 4 else []
+        self.connections = [
+            Connection(
+                row[0],
+                row[1],
+                row[2],
+                defs.get(row[2], none),
+                row[5] if schema >= 4 else '',
+                -1,
+                ConnectionExtRosbag2(row[3], parse_qos(row[4]) if schema >= 2 else []),
+                self,
+            )
+            for row in cur.execute(f'SELECT {", ".join(cols)} FROM topics ORDER BY id')
+        ]
+        self.schema = schema
+
+
+class _Folder(DirectoryReader):
+    STORAGE_PLUGINS = {**DirectoryReader.STORAGE_PLUGINS, 'sqlite3': FolderSqlite3}
+
+
+class BagReader(Reader2):
+    """rosbags' rosbag2 reader whose bag folders open their sqlite3 files as :class:`FolderSqlite3`."""
+
+    STORAGE_PLUGINS = {**Reader2.STORAGE_PLUGINS, 'dir': _Folder}
 
 
 _Plan = list[tuple[Any, dict[int, Connection], list[Connection]]]
@@ -447,4 +513,4 @@ def _split(parts: list[Any], n: int) -> tuple[list[Any], list[Any]]:
     return head, parts
 
 
-__all__ = ['ENABLED', 'FETCH_ROWS', 'Batch', 'Batches', 'Block', 'bulk_blocks']
+__all__ = ['ENABLED', 'FETCH_ROWS', 'Batch', 'BagReader', 'Batches', 'Block', 'FolderSqlite3', 'bulk_blocks']
