@@ -62,3 +62,26 @@ def test_motion_lowpass_keeps_ramps_and_removes_vibration() -> None:
     out = motion_lowpass(ramp + 0.1 * np.sin(2 * np.pi * 40 * t), fs)
     mid = (t > 3) & (t < 4.5)
     assert np.max(np.abs(out[mid] - ramp[mid])) < 2e-3
+
+
+def test_motion_lowpass_designs_its_filter_once_per_rate(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every run of a recording is low-passed at the same rate: the Butterworth design (2 ms, a sixth of
+    a run's analysis) is made once, and the filter is the one scipy designs."""
+    from scipy import signal
+
+    from hsehv_analysis.iso import weighting
+
+    fs = 512.0 + 1e-3  # a rate no other test has used
+    want = signal.butter(2, weighting.MOTION_CUTOFF_HZ, btype='low', fs=fs, output='sos')
+    calls = []
+    real = signal.butter
+    monkeypatch.setattr(signal, 'butter', lambda *a, **k: calls.append(a) or real(*a, **k))
+    x = np.sin(np.arange(4000) / 50.0)
+    first = weighting.motion_lowpass(x, fs)
+    for _ in range(3):
+        assert np.array_equal(weighting.motion_lowpass(x, fs), first)
+    assert len(calls) <= 1
+    sos = weighting.motion_sos(fs)
+    assert np.array_equal(sos, want)
+    sos[0, 0] = 99.0  # the caller's copy
+    assert np.array_equal(weighting.motion_sos(fs), want)

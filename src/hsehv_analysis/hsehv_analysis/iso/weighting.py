@@ -198,8 +198,14 @@ def digital_sos(params: WeightingParams | str, fs: float) -> FloatArray:
 
 
 def motion_sos(fs: float, cutoff: float = MOTION_CUTOFF_HZ) -> FloatArray:
-    """Return the 2nd-order Butterworth motion low-pass as sos."""
-    return signal.butter(2, cutoff, btype='low', fs=fs, output='sos')
+    """Return the 2nd-order Butterworth motion low-pass as sos (designed once per rate and cutoff)."""
+    return np.array(_motion_sos_cached(float(fs), float(cutoff)))
+
+
+@functools.lru_cache(maxsize=32)
+def _motion_sos_cached(fs: float, cutoff: float) -> tuple[tuple[float, ...], ...]:
+    sos = signal.butter(2, cutoff, btype='low', fs=fs, output='sos')
+    return tuple(tuple(float(v) for v in row) for row in sos)
 
 
 def motion_lowpass(data: npt.ArrayLike, fs: float, cutoff: float = MOTION_CUTOFF_HZ) -> FloatArray:
