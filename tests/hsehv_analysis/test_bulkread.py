@@ -308,6 +308,18 @@ def test_opening_an_sqlite3_bag_does_not_read_its_messages(tmp_path: Path) -> No
         assert [c.msgcount for c in bag.reader.connections] == [len(rows) * 7]
     finally:
         bag.reader.close()
+    # the same connections as rosbags' own open gives (a sound topic too), but for the storage's count
+    both_kinds = _write(tmp_path / 'sound', 'sqlite3', _imu_rows(trips=1, sound_every=50), sound=True)
+    from rosbags.rosbag2 import Reader
+
+    def conns(reader: Any) -> list[Any]:
+        with reader:
+            top = [c._replace(owner=None) for c in reader.connections]
+            inner = [c._replace(owner=None, msgcount=0) for c in reader.storage.storages[0].connections]
+            return [top, inner]
+
+    assert conns(bulkread.BagReader(both_kinds)) == conns(Reader(both_kinds))
+    assert len(conns(Reader(both_kinds))[1]) == 2
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
