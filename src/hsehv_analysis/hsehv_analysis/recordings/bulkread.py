@@ -15,6 +15,9 @@ do not overlap in time, sqlite3 files, bags without per-message compression. For
 (ROS 1, a bag left by a crash, an unindexed MCAP, overlapping chunks) :func:`bulk_blocks` returns
 None and the caller iterates rosbags' reader as before. A chunk whose message index does not match
 its records is walked record by record, as rosbags walks it (with rosbags' own errors).
+
+:class:`BagReader` is rosbags' reader whose bag folders open their sqlite3 files without counting
+their messages (:class:`FolderSqlite3`): rosbags' count reads the whole messages table.
 """
 
 from __future__ import annotations
