@@ -185,6 +185,12 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         {'hsehv_analysis/hsehv_analysis/recordings/bulkread.py'},
     ),
     (
+        'opening a rosbag2 bag',
+        'class BagReader / FolderSqlite3',
+        _defined('BagReader') | _defined('FolderSqlite3'),
+        {'hsehv_analysis/hsehv_analysis/recordings/bulkread.py'},
+    ),
+    (
         'the warm bag-analysis process',
         'class BagWorker',
         _defined('BagWorker'),
