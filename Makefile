@@ -9,12 +9,15 @@ setup:
 demo: setup
 	@bash scripts/demo.sh
 
+# every core (at most 4: one ROS domain per worker, tests/conftest.py); a test file stays on one worker
+PARALLEL := -n auto --maxprocesses 4 --dist loadfile
+
 test: setup
 	@. scripts/env.sh && ruff check . && ruff format --check .
-	@bash scripts/test.sh -q
+	@bash scripts/test.sh -q $(PARALLEL)
 
 check: setup
-	@bash scripts/test.sh -q -m 'not ros and not slow'
+	@bash scripts/test.sh -q $(PARALLEL) -m 'not ros and not slow'
 
 lint:
 	@. scripts/env.sh && ruff check . && ruff format --check .

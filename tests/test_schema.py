@@ -72,6 +72,7 @@ def eva_doc() -> dict:
     return cli_json('hsehv_analysis', str(EVA), '--json', '--diagnose')
 
 
+@pytest.mark.slow
 def test_ride_json_of_the_eva_export(eva_doc: dict) -> None:
     doc = valid(eva_doc)
     assert doc['schema'] == 'hsehv.ride/1' and doc['diagnostics']['schema'] == 'hsehv.diagnosis/1'
@@ -111,6 +112,7 @@ def test_schema_fails_on_renamed_missing_or_unknown_keys(eva_doc: dict) -> None:
         assert errors(doc), name
 
 
+@pytest.mark.slow
 def test_ride_json_of_a_bag(tmp_path: Path) -> None:
     from hsehv_analysis.recordings.bagwriter import write_bag
     from hsehv_analysis.recordings.synthetic import trip
@@ -133,6 +135,7 @@ def test_diagnosis_json_of_the_otis_rides() -> None:
     assert all('noise_floor_mg' in r['diagnostics'] for r in doc['runs'])
 
 
+@pytest.mark.slow
 def test_optimiser_and_simulator_json() -> None:
     doc = valid(cli_json('hsehv_opt', 'evaluate', '--k', '50000', '--c', '3000', '--L', '5'))
     assert doc['schema'] == 'hsehv.evaluate/1'
@@ -145,6 +148,7 @@ def test_optimiser_and_simulator_json() -> None:
     assert errors(broken)
 
 
+@pytest.mark.slow
 def test_control_evaluate_json() -> None:
     doc = valid(
         cli_json(

@@ -37,6 +37,7 @@ def bag_runs(path: Path, **kw: str) -> list[RunResult]:
     return list(iter_runs(src.chunks()))
 
 
+@pytest.mark.slow
 def test_round_trip_mcap_sqlite3_evimp1_csv(tmp_path: Path) -> None:
     tr = trip(fs=512.0, sound=True, t_start=1000.0)
     ref = metrics(analyse(tr.recording)[0])
@@ -216,6 +217,7 @@ def test_carstate_bag_of_an_older_definition_is_decoded_with_its_own(tmp_path: P
 ROS1_BAGS = sorted((REALDATA / 'bags' / 'ros1').glob('*.bag'))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not ROS1_BAGS, reason='real ROS 1 bags absent')
 @pytest.mark.parametrize('path', ROS1_BAGS, ids=lambda p: p.name)
 def test_ros1_imu_bag_fast_path_equals_rosbags_deserialiser(path: Path) -> None:
@@ -324,6 +326,7 @@ def _values(src: BagSource) -> list[float]:
     return [float(v) for r in src.chunks() for v in r.y]
 
 
+@pytest.mark.slow
 def test_crashed_mcap_read_up_to_last_complete_message_then_repaired(tmp_path: Path) -> None:
     from rosbags.rosbag2 import Reader
 
@@ -360,6 +363,7 @@ def test_crashed_mcap_read_up_to_last_complete_message_then_repaired(tmp_path: P
         assert _values(again) == values and again.summary_warnings() == []
 
 
+@pytest.mark.slow
 def test_crashed_sqlite3_with_write_ahead_log_read_then_repaired(tmp_path: Path) -> None:
     import subprocess
     import sys

@@ -42,6 +42,7 @@ def gone(pid: int) -> bool:
     return Path(f'/proc/{pid}/stat').read_text().split()[2] == 'Z'
 
 
+@pytest.mark.slow
 def test_two_requests_one_child(worker: BagWorker, bag: Path) -> None:
     a = worker.run(BagRequest(str(bag)), 300)
     pid = worker.pid
@@ -52,6 +53,7 @@ def test_two_requests_one_child(worker: BagWorker, bag: Path) -> None:
     assert worker.pid == pid and worker.starts == 1 and len(worker.started) == 1  # type: ignore[attr-defined]
 
 
+@pytest.mark.slow
 def test_child_killed_between_requests_is_replaced(worker: BagWorker, bag: Path) -> None:
     assert worker.run(BagRequest(str(bag)), 300).success
     pid = worker.pid
@@ -62,6 +64,7 @@ def test_child_killed_between_requests_is_replaced(worker: BagWorker, bag: Path)
     assert worker.starts == 2 and worker.pid not in (None, pid)
 
 
+@pytest.mark.slow
 def test_over_budget_the_child_is_killed_and_another_is_ready(
     worker: BagWorker, bag: Path, tmp_path: Path
 ) -> None:
@@ -85,6 +88,7 @@ class _Crash:
         return (os._exit, (3,))
 
 
+@pytest.mark.slow
 def test_child_that_dies_holding_a_request_is_one_line(worker: BagWorker, bag: Path) -> None:
     request = BagRequest(str(bag))
     request.segmenter = _Crash()  # type: ignore[assignment]
@@ -95,6 +99,7 @@ def test_child_that_dies_holding_a_request_is_one_line(worker: BagWorker, bag: P
     assert worker.starts == 2
 
 
+@pytest.mark.slow
 def test_refused_path_is_answered_in_the_child_too(worker: BagWorker, tmp_path: Path) -> None:
     fifo = tmp_path / 'x.mcap'
     os.mkfifo(fifo)

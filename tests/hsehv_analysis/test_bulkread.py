@@ -83,6 +83,7 @@ def both(monkeypatch: pytest.MonkeyPatch, path: Path, **kw: Any) -> tuple[str, s
     return slow, fast, sum(taken)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not corpus_bags(), reason='real recordings absent')
 @pytest.mark.parametrize('path', corpus_bags(), ids=lambda p: p.name)
 def test_every_corpus_bag_same_result_both_paths(monkeypatch: pytest.MonkeyPatch, path: Path) -> None:
@@ -182,6 +183,7 @@ def _zero(i: int, log: int, xyz: Any) -> tuple[int, bytes] | None:
 CASES = {'frame_change': _frame_change, 'garbage': _garbage, 'poison': _poison, 'zero_stamps': _zero}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 @pytest.mark.parametrize('case', [*CASES, 'gap', 'sound', 'accel'])
 def test_layout_breaks_mid_file_same_result_both_paths(
@@ -239,6 +241,7 @@ def test_carstate_blocks_same_result_both_paths(
     assert json.loads(fast)[2][0] >= 1  # the junk block is counted
 
 
+@pytest.mark.slow
 def test_overlapping_mcap_chunks_fall_back_to_the_per_message_path(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
@@ -252,6 +255,7 @@ def test_overlapping_mcap_chunks_fall_back_to_the_per_message_path(
     assert fast == slow
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_written_by_hsehv_with_sound_same_result(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path, storage: str
@@ -262,6 +266,7 @@ def test_written_by_hsehv_with_sound_same_result(
     assert taken == 2 and fast == slow
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('mode', [CompressionMode.STORAGE, CompressionMode.MESSAGE, CompressionMode.FILE])
 def test_zstd_compressed_bags_same_result(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, mode: Any) -> None:
     """zstd chunks (MCAP storage compression) are read in bulk; per-message compression goes message by

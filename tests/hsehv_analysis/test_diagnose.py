@@ -122,6 +122,7 @@ def test_modes_of_a_synthetic_ride(seed: int) -> None:
     assert not [m for m in d.modes if all(abs(m.f_hz - f) > 0.2 * f for f in (2.5, 3.5, 6.0))]
 
 
+@pytest.mark.slow
 def test_no_modes_from_noise_or_short_rides() -> None:
     """Noise alone gives no mode, a short constant-speed region no mode, each with a warning."""
     rec, _ = modal_ride(cruise=30.0, x_modes=(), seed=4)
@@ -372,6 +373,7 @@ def test_otis_up_and_down(otis: list[Path], tmp_path: Path) -> None:
     assert '== diagnosis across 2 runs' in text.stdout
 
 
+@pytest.mark.slow
 def test_cli_bad_diagnosis_options(tmp_path: Path) -> None:
     rec, _ = modal_ride(cruise=5.0, seed=17, fs=256.0)
     path = tmp_path / 'ride.txt'

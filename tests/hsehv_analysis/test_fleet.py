@@ -302,6 +302,7 @@ def test_journal_of_a_crashed_run_is_used(fleet_dir, tmp_path):
     assert _strip(rows2) == _strip(rows)
 
 
+@pytest.mark.slow
 def test_report(fleet_dir, tmp_path):
     root, _ = fleet_dir
     _, rows = run_fleet([root], tmp_path / 't.parquet', progress=False)
@@ -361,6 +362,7 @@ def test_cli_bad_input_one_line_exit_2(fleet_dir, tmp_path):
         assert not (tmp_path / 't.csv').exists()
 
 
+@pytest.mark.slow
 def test_cli_in_process_exit_codes(fleet_dir, tmp_path, capsys):
     root, _ = fleet_dir
     args = [str(root / 'L001'), '--out', str(tmp_path / 'a.csv'), '--workers', '0', '--quiet']
@@ -609,6 +611,7 @@ def test_diagnose_passes_through_when_the_module_is_there(fleet_dir, monkeypatch
     assert res['rows'] == [] and 'run_diagnostics_to_dict' in res['error']
 
 
+@pytest.mark.slow
 def test_diagnose_with_the_real_module(fleet_dir, tmp_path):
     if importlib.util.find_spec('hsehv_analysis.diagnosis.diagnose') is None:
         pytest.skip('hsehv_analysis.diagnosis.diagnose is not in this tree')

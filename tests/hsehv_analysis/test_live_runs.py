@@ -70,6 +70,7 @@ def feed_live(raws: list[bytes], options: AnalysisOptions, batch: int = 97) -> t
 # item 4: started during an acceleration, the next trip right
 
 
+@pytest.mark.slow
 def test_started_during_an_acceleration_then_rest_then_the_next_trip_right() -> None:
     """Started 1 s into trip A's acceleration, 8 s of rest, trip B (was: A's tail and B merged into
     one run cut at 25 m/s, and a piece of B with y -32.6 %, both incomplete)."""
@@ -90,6 +91,7 @@ def test_started_during_an_acceleration_then_rest_then_the_next_trip_right() -> 
     assert run.motion.v_max == pytest.approx(7.0, rel=0.02)
 
 
+@pytest.mark.slow
 def test_a_normal_stream_of_klk2_trips_is_unchanged() -> None:
     """The rule that finds a wrong rest level never cuts a trip that started from rest: three trips
     (6.3 s of constant acceleration each), every one complete and equal to the file analysis."""
@@ -217,6 +219,7 @@ def test_hostile_carstate_blocks_are_counted_and_said() -> None:
 # item 10: a stream mixed from two sources is not a ride
 
 
+@pytest.mark.slow
 def test_two_sources_on_one_topic_is_not_complete() -> None:
     """Two simulators publishing the same trip on car/imu (was: 17,180 duplicates dropped, and the
     run still complete)."""

@@ -239,6 +239,7 @@ def test_resampling_that_would_explode_is_refused(tmp_path: Path) -> None:
     one_line_exit_2(out, 'resampling them would need')
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('fs', [8.0, 20.0])
 def test_sample_rate_too_low_for_the_motion_filter_one_line(tmp_path: Path, fs: float) -> None:
     """At 20 Hz or less the 10 Hz motion low-pass cannot be built: one line and exit 2 (it was a

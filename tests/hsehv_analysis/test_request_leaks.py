@@ -80,6 +80,7 @@ def test_optimiser_identify_and_ride_path_never_echo_what_they_read(start_node, 
     assert MARKER not in log, log[-3000:]
 
 
+@pytest.mark.slow
 def test_the_command_line_still_shows_the_columns(tmp_path) -> None:
     header, phyphox, cells, _ = _files(tmp_path)
     proc = run_module('hsehv_analysis', str(header), timeout=300)

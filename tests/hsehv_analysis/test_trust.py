@@ -81,6 +81,7 @@ def key(run) -> tuple:
 # rest level and chunking
 
 
+@pytest.mark.slow
 def test_runs_do_not_depend_on_chunk_sizes() -> None:
     rec = stream()
     whole = [key(r) for r in analyse(rec)]
@@ -330,6 +331,7 @@ def on_ns_grid(rec: Recording) -> Recording:
     return Recording(t, rec.x, rec.y, rec.z, sample_rate=rec.sample_rate)
 
 
+@pytest.mark.slow
 def test_live_equals_offline_with_poison_and_odd_batches() -> None:
     opts = AnalysisOptions(segmenter=SegmenterOptions(still_s=0.25))
     rec = stream(trips=2, rest=3.0)
@@ -439,6 +441,7 @@ def test_active_guide_carstate_blocks_decode_at_fixed_offsets_too(monkeypatch) -
     assert np.array_equal(np.concatenate(batch.z), rec.z[:n])
 
 
+@pytest.mark.slow
 def test_carstate_trips_poison_dt_and_mid_trip_join() -> None:
     if 'hsehv_msgs/msg/CarState' not in typestore().types:
         pytest.skip('hsehv_msgs definitions not found')

@@ -72,6 +72,7 @@ def test_trace_agrees_with_an_independent_resimulation(tmp_path, controller):
     assert max(out['active']['force_peak_n']) <= 300.0
 
 
+@pytest.mark.slow
 def test_passive_trace_has_zero_forces(tmp_path):
     trace = tmp_path / 'none.csv'
     done = run_module(
@@ -85,6 +86,7 @@ def test_passive_trace_has_zero_forces(tmp_path):
     assert np.max(np.abs(ay - data[:, 17])) <= 1e-6 * np.max(np.abs(data[:, 17]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ('args', 'match'),
     [

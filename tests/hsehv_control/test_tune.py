@@ -52,6 +52,7 @@ def test_tune_saturating_force_limit_is_infeasible():
         tune_controller(controller='skyhook', ride=ride(force_limit=0.5), pop_size=2, generations=1)
 
 
+@pytest.mark.slow
 def test_tune_reports_each_generation_and_stops_when_cancelled():
     seen: list = []
     res = tune_controller(

@@ -40,6 +40,7 @@ def test_an_unknown_package_is_one_clear_error():
         package_file('no_such_pkg', 'config/x.yaml')
 
 
+@pytest.mark.slow
 def test_installed_every_lookup_reads_the_installed_share():
     install = REPO / 'install'
     if not (install / 'hsehv_opt' / 'share' / 'hsehv_opt' / 'config' / 'optimiser.yaml').is_file():

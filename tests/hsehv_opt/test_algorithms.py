@@ -51,6 +51,7 @@ def test_seeded_runs_are_identical(problem):
     assert a.generations == 15 and a.evaluations == 15 * 20
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name', ALGORITHMS)
 def test_every_algorithm_finds_the_front(problem, name, space):
     penalised = (
@@ -99,6 +100,7 @@ def test_three_objectives(table2_surrogate, space):
     assert res.F.shape[1] == 3
 
 
+@pytest.mark.slow
 def test_array_engine_matches_pymoo_quality(problem, space):
     from hsehv_opt.indicators import dense_reference_front, generational_distance
 

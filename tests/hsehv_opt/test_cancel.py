@@ -44,6 +44,7 @@ def test_cancel_takes_effect_inside_every_phase(phase):
     assert cancel.phases[-1] == phase  # stopped in that phase, before the next one began
 
 
+@pytest.mark.slow
 def test_worker_process_is_killed_by_a_cancel_and_gives_the_in_process_values():
     cfg = OptimiserConfig(objective='iso_max_pp', trip_travel=300.0)
     model = TrueModel(cfg.space(), cfg.objective, cfg.simulation())

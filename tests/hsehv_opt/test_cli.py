@@ -37,6 +37,7 @@ def test_bad_input_exit_2_one_line(capsys, argv, reason):
     assert reason in err and len(err.splitlines()) == 1 and 'Traceback' not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('design', [['--k', '1e300', '--c', '2000'], ['--k', '3e5', '--c', '1e300']])
 def test_evaluate_overflowing_result_exits_2_with_the_reason(design):
     """Finite inputs whose true-model result overflows: exit 2 with one line, no nan, no warnings."""

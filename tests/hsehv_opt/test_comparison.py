@@ -7,6 +7,7 @@ from hsehv_opt.problem import DesignProblem
 from hsehv_opt.studies.comparison import compare_algorithms
 
 
+@pytest.mark.slow
 def test_table5_rows(table2_surrogate, space):
     p = DesignProblem(space, table2_surrogate.predict)
     _, Fr = dense_reference_front(p.objectives, p.constraints, space, (201, 21, 11), densify_rounds=1)

@@ -6,6 +6,7 @@ from hsehv_opt.studies.direct import direct_optimise, surrogate_vs_direct, true_
 from hsehv_opt.workflow import run
 
 
+@pytest.mark.slow
 def test_direct_optimisation_and_distance():
     cfg = OptimiserConfig(generations=40, population=40, reference_grid=(101, 21, 11))
     ref = true_reference(cfg, grid=(31, 9, 5))

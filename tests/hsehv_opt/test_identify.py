@@ -47,6 +47,7 @@ def _check(ident, car):
     assert 0.5 < np.median(ratio) < 2.0
 
 
+@pytest.mark.slow
 def test_klk2_from_a_bag(tmp_path):
     ride = _ride(KLK2, seed=3)
     path = write_ride(ride, tmp_path / 'before')
@@ -58,6 +59,7 @@ def test_klk2_from_a_bag(tmp_path):
     assert d['k_n_m'] == ident.k and len(d['rail']['wavenumber_cycles_per_m']) == ident.rail_psd.size
 
 
+@pytest.mark.slow
 def test_stiffer_car_moving_down_from_csv(tmp_path):
     car = CarParameters(k=2.0e5, c=2000.0, **GEOM)
     path = write_ride(_ride(car, seed=5, direction=-1), tmp_path / 'down.csv')
@@ -66,6 +68,7 @@ def test_stiffer_car_moving_down_from_csv(tmp_path):
     assert ident.runs[0].speed < 0
 
 
+@pytest.mark.slow
 def test_sensor_above_the_mass_centre():
     ride_car = CarParameters(k=1.5e5, c=1500.0, **GEOM)
     motion = JerkLimitedTrip(travel=500.0, speed=7.0, start_height=3.7)
@@ -88,6 +91,7 @@ def test_stiffness_from_exact_modes_inverts_the_coupled_eigenproblem():
     assert abs(f_eq17 - f[0]) / f[0] > 0.01
 
 
+@pytest.mark.slow
 def test_output_only_peaks_are_near_the_modes_but_biased():
     ride = _ride(KLK2, seed=3)
     ident = identify(ride_recording(ride), **GEOM)
@@ -95,6 +99,7 @@ def test_output_only_peaks_are_near_the_modes_but_biased():
     assert peaks and all(0.5 < p['f_hz'] < 6.0 for p in peaks)
 
 
+@pytest.mark.slow
 def test_a_noisy_short_ride_is_not_trusted():
     ride = _ride(KLK2, seed=2, travel=150.0, noise=5e-3 * 9.80665)
     ident = identify(ride_recording(ride), **GEOM)
@@ -116,6 +121,7 @@ def test_bad_car_is_refused():
 # --- command line ------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_cli_identify_json(tmp_path, capsys):
     import json
 
@@ -151,6 +157,7 @@ def test_cli_identify_bad_input_one_line_exit_2(tmp_path, capsys, content, reaso
     assert reason in err.lower() and len(err.splitlines()) == 1 and 'Traceback' not in err
 
 
+@pytest.mark.slow
 def test_cli_untrusted_result_exits_2_with_warnings(tmp_path, capsys):
     from hsehv_opt.cli import main
 

@@ -79,6 +79,7 @@ def test_iso_objectives_agree_with_the_steady_state(space):
     assert 'trip travel = 200 m' in TrueModel(space, 'iso_a95').note
 
 
+@pytest.mark.slow
 def test_iso_workflow_runs():
     from hsehv_opt.config import OptimiserConfig
     from hsehv_opt.workflow import run

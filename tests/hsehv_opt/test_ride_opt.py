@@ -34,6 +34,7 @@ def ident(ride_path):
     return identify(ride_path, **GEOM)
 
 
+@pytest.mark.slow
 def test_ride_model_is_the_iso_analysis_of_each_design_on_each_rail(ident):
     cfg = OptimiserConfig(mass=1535.0, inertia=8090.0, lower_shoe_distance=3.7, speed=ident.speed)
     model = RideModel(ident, cfg.space(), seeds=(5, 6), travel=120.0)
@@ -56,6 +57,7 @@ def test_ride_model_is_the_iso_analysis_of_each_design_on_each_rail(ident):
     assert model.rails[0].joint_rms == pytest.approx(ident.joint_rms)
 
 
+@pytest.mark.slow
 def test_optimise_the_measured_car(ident):
     res = optimise_from_ride(OptimiserConfig(generations=100, population=60), ident, **GEOM)
     d = res.as_dict(front_limit=10)
@@ -77,6 +79,7 @@ def test_optimise_the_measured_car(ident):
     json.dumps(d, default=float)
 
 
+@pytest.mark.slow
 def test_an_untrusted_identification_is_not_optimised():
     rail = GuideRailProfile(roughness_scale=0.1, seed=2)
     ride = simulate_ride(

@@ -115,6 +115,7 @@ def test_table_both_formats(tmp_path):
     assert np.array_equal(b['d1_paper_pp_m_s2'].to_numpy(), res.d1)
 
 
+@pytest.mark.slow
 def test_cli_bad_input_one_line(tmp_path, capsys):
     out = str(tmp_path / 's.csv')
     cases = [

@@ -15,6 +15,7 @@ def result():
     return run(OptimiserConfig(**QUICK))
 
 
+@pytest.mark.slow
 def test_surrogate_quality_on_the_test_set(result):
     assert len(result.x_test) == 10
     assert result.r2_test > 0.95
@@ -49,6 +50,7 @@ def test_hypervolume_close_to_reference(result):
     assert {'r2_train', 'r2_test', 'coefficients'} <= set(d['surrogate'])
 
 
+@pytest.mark.slow
 def test_determinism_for_a_fixed_seed(result):
     again = run(OptimiserConfig(**QUICK))
     np.testing.assert_array_equal(again.front_F, result.front_F)

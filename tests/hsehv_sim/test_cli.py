@@ -125,6 +125,7 @@ def test_evaluate_absurd_sizes_refused_before_allocating(args):
     assert 'samples' in res.stderr and 'memory' in res.stderr
 
 
+@pytest.mark.slow
 def test_reproduce_output_checked_before_work(tmp_path):
     (tmp_path / 'f').write_text('x')
     res = run('reproduce', '-o', str(tmp_path / 'f' / 'rep.md'))

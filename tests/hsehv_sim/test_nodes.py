@@ -100,7 +100,7 @@ def test_imu_stream_rate_gaps_and_values_match_library(start_node, rclpy_node):
     listener.wait_for_simulator(rclpy_node, sim)
     rail = start_node('hsehv_sim', 'rail_profile', *ros_args(*TRIP, 'wait_for:=[shoe_excitation=2]'))
     n = int(round(MOTION.duration / 1e-3)) + 1
-    assert rclpy_node.spin_until(lambda: len(listener.imu) >= n, 60.0), (
+    assert rclpy_node.spin_until(lambda: len(listener.imu) >= n, 120.0), (
         f'{len(listener.imu)} of {n} Imu samples, {len(listener.blocks)} blocks\n'
         f'{sim.output()}\n{rail.output()}'
     )

@@ -57,6 +57,7 @@ def _reference(car, speed=7.0, amplitude=1e-3, amplitude_right=0.0, wavelength=5
     return sol.y.T, acc
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     'car', [KLK2, CarParameters(m=1535, J=8090, k=3.2e5, c=4200, l1=3.0, l2=3.7, load=800)]
 )

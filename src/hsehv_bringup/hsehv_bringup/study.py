@@ -170,6 +170,10 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
         f'the recorder to write {samples} Imu samples and {blocks} CarState blocks (has {client.recorded})',
     )
     graph.stop(rec)
+    # the study's own CarState subscription may lag the recorder's on a loaded machine: every block of
+    # the trip, then one snapshot (a block arriving between two fields would misalign them)
+    client.wait_for(lambda: len(client.states) >= blocks, 60.0, f'all {blocks} CarState blocks of the trip')
+    states = list(client.states)
 
     res = client.call(
         client.analyse_bag, AnalyseBag.Request(path=str(bag), topic='/car/imu'), 120.0, 'analyse_bag'
@@ -177,7 +181,7 @@ def run_trip(client: StudyClient, graph: Graph, name: str, out: Path, settings: 
     if not res.success or not res.runs:
         raise StudyError(f'analyse_bag on {bag}: {res.message}')
     state = {
-        k: np.concatenate([np.asarray(getattr(s, k)) for s in client.states])
+        k: np.concatenate([np.asarray(getattr(s, k)) for s in states])
         for k in ('trip_time', 'floor_acceleration', 'y_ddot', 'car_speed')
     }
     return {
