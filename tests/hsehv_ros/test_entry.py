@@ -24,6 +24,9 @@ class Busy(Node):
         self.pub = self.create_publisher(__import__('std_msgs.msg').msg.Float64, 'x', 10)
         self.sub = self.create_subscription(__import__('std_msgs.msg').msg.Float64, 'x', lambda m: None, 10)
         self.create_timer(0.0005, self.tick)
+        if '--slow-build' in sys.argv:  # a constructor that ends with something slow (a design)
+            print('building', flush=True)
+            time.sleep(1.5)
         print('ready', flush=True)
 
     def tick(self):
@@ -73,3 +76,16 @@ def test_signal_to_process_group_exits_0_without_traceback(sig, times):
     assert proc.returncode == 0, err
     assert 'Traceback' not in err, err
     assert 'closed' in out
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_while_the_node_is_built_still_closes_it(sig):
+    """A Ctrl-C in the node's constructor used to raise there: the half-built node was never closed
+    (an optimiser's worker process outlived it, a recorder's bag stayed open)."""
+    proc = start('--slow-build')
+    assert proc.stdout.readline().strip() == 'building'
+    os.killpg(proc.pid, sig)
+    out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert 'Traceback' not in err, err
+    assert 'closed' in out, (out, err)

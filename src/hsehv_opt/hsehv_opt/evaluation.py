@@ -61,8 +61,12 @@ WORKER_CODE = (
     'signal.signal(signal.SIGTERM, signal.SIG_IGN)\n'
     'from hsehv_opt.evaluation import serve\n'
     'serve(int(sys.argv[1]))\n'
+    'import os\n'
+    'os._exit(0)\n'
 )
-"""The worker's program: signals ignored before anything is imported, then :func:`serve`."""
+"""The worker's program: signals ignored before anything is imported, then :func:`serve`; when the
+node is gone, the worker ends at once (``os._exit``: no interpreter teardown of scipy and numpy,
+which takes seconds on a busy machine)."""
 
 
 def serve(fd: int) -> None:

@@ -22,6 +22,10 @@
   DDS threads and daemon threads still run, the kind of teardown that ended a node with SIGSEGV
   (issue 16). ``close()`` is where a node finishes its work (a bag, a child process); nothing may
   rely on atexit hooks.
+
+With ``HSEHV_STOP_TRACE=1`` in the environment, each step of the stop writes one line
+``stop-trace <step> <time.monotonic()>`` to stderr (:func:`trace`; the clock is the machine's, so a
+test that sent the signal can tell where the time of a stop went).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from typing import NoReturn
 
@@ -52,14 +57,33 @@ STARTUP_ERRORS: tuple[type[BaseException], ...] = (
 
 
 _signalled = threading.Event()
+_TRACE = os.environ.get('HSEHV_STOP_TRACE', '') == '1'
+
+
+def trace(step: str) -> None:
+    """One ``stop-trace <step> <monotonic time [s]>`` line on stderr if ``HSEHV_STOP_TRACE=1``."""
+    if _TRACE:
+        try:
+            os.write(2, f'stop-trace {step} {time.monotonic():.6f}\n'.encode())
+        except OSError:
+            pass
+
+
+_building = False
+"""True while the node is being built: a Ctrl-C then only marks the stop, which comes once the node
+exists (a KeyboardInterrupt inside its constructor would leave a half-built node, its bag or
+worker process, that nothing closes)."""
 
 
 def _on_sigint(signum: int, frame: object) -> None:
+    trace('signal')
     _signalled.set()
-    raise KeyboardInterrupt
+    if not _building:
+        raise KeyboardInterrupt
 
 
 def _on_sigterm(signum: int, frame: object) -> None:
+    trace('signal')
     _signalled.set()  # rclpy's own handler, which chains to this one, shuts the context down
 
 
@@ -88,6 +112,7 @@ def _end(code: int) -> NoReturn:
             stream.flush()
         except (OSError, ValueError, AttributeError):
             pass
+    trace('exit')
     os._exit(code)
 
 
@@ -99,6 +124,7 @@ def _run(
     executor_factory: Callable[[], Executor] | None,
     startup_errors: tuple[type[BaseException], ...],
 ) -> int:
+    global _building
     node: Node | None = None
     context = None
     _signalled.clear()
@@ -109,13 +135,22 @@ def _run(
     try:
         with rclpy.init(args=args) as init:
             context = getattr(init, 'context', None)
+            _building = True
             try:
                 node = factory()
             except STARTUP_ERRORS + startup_errors as exc:
                 print(f'{name}: {one_line(exc)}', file=sys.stderr)
                 return 2
+            except Exception:
+                if _signalled.is_set():  # a SIGTERM shut the context down under the constructor
+                    return 0
+                raise
+            finally:
+                _building = False
             executor: Executor | None = None
             try:
+                if _signalled.is_set():  # stopped while it was being built: closed at once
+                    raise KeyboardInterrupt
                 # a SIGTERM right after the node was built shuts the context down under us: the
                 # executor then cannot be made (RCLError), which is the clean stop it is
                 executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
@@ -128,6 +163,7 @@ def _run(
                     raise
                 # a signal arrived while a message was being taken: a clean stop
             finally:
+                trace('spun')
                 _close(node, executor)
     except KeyboardInterrupt:  # a signal between init and spin, or during rclpy's own shutdown
         pass
@@ -139,11 +175,13 @@ def _run(
         # -SIGINT; ignored signals stay ignored.
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
+        trace('shut down')
         if context is not None:
             try:
                 context.destroy()  # the DDS participant goes now, its peers told, not at exit
             except Exception:  # the process ends anyway
                 pass
+            trace('context destroyed')
     return 0
 
 
@@ -155,9 +193,12 @@ def _close(node: Node, executor: Executor | None) -> None:
         close = getattr(node, 'close', None)
         if callable(close):
             close()
+            trace('closed')
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
+            trace('executor shut down')
         node.destroy_node()
+        trace('node destroyed')
     finally:
         for sig, handler in previous.items():
             if handler is not None:

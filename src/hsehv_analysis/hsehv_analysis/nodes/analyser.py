@@ -43,7 +43,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64
 
 from hsehv_core.text import one_line
-from hsehv_ros.entry import run
+from hsehv_ros.entry import run, trace
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
 from hsehv_ros.qos import RELIABILITY, stream_qos
@@ -217,6 +217,9 @@ MSG_TYPES = {'imu': Imu, 'accel': AccelStamped, 'car_state': CarState}
 
 DROP_REPORT_S = 5.0
 """Dropped inputs are said at most this often, with their counts since the last line [s]."""
+ANALYSIS_JOIN = 0.2
+"""Longest wait of a stop for the analysis thread's batch in progress [s]; the thread ends with the
+process after that (a stop within 2 s must not wait for a whole run's analysis under load)."""
 
 
 def to_msg(run: RunResult, source: str | None = None) -> RideQuality:
@@ -608,8 +611,13 @@ class Analyser(Node):
         """Stop intake, analysis and a bag job; bounded (called once by hsehv_ros.entry.run)."""
         self.stopping.set()
         self.bag_worker.close()
+        trace('bag worker ended')
         self.intake.stop()
-        self.worker.join(2.0)
+        trace('intake stopped')
+        # not waited for: a batch in progress may take seconds under load, and a stopped analyser
+        # publishes nothing more (its publishers go with the node); the thread ends with the process
+        self.worker.join(ANALYSIS_JOIN)
+        trace('analysis stopped')
         if self.diagnosis is not None:  # queued diagnoses are dropped: a stop is bounded
             self.diagnosis.pool.shutdown(wait=False, cancel_futures=True)
         # on stderr, not the logger: the context (and with it /rosout) may be gone already

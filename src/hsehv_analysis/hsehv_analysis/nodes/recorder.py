@@ -34,7 +34,7 @@ from std_msgs.msg import UInt64
 from hsehv_analysis.errors import RecordingError
 from hsehv_analysis.recordings.bagwriter import STORAGES, BagWriter, DiskFullError
 from hsehv_analysis.recordings.typestore import UnknownTypeError, register_installed, typestore
-from hsehv_ros.entry import run
+from hsehv_ros.entry import run, trace
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.qos import RELIABILITY, stream_qos
 
@@ -140,6 +140,7 @@ class Recorder(Node):
         self.get_logger().info(f'recording {self.topics} into {self.path} ({p["storage"]})')
 
     def _on_signal(self, signum: int, frame: object) -> None:
+        trace('signal')
         self.signals += 1
 
     def discover(self) -> None:
@@ -238,6 +239,7 @@ class Recorder(Node):
                     f'messages still arriving {self.params["drain_timeout"]:g} s after the stop signal: '
                     'closing'
                 )
+            trace('drained')
             self.close()
             raise ExternalShutdownException
 

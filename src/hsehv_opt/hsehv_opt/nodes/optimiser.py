@@ -59,7 +59,7 @@ from hsehv_opt.nodes import control_tuning
 from hsehv_opt.nodes.ride_services import RideServices
 from hsehv_opt.objectives import OBJECTIVES, natural_frequencies
 from hsehv_opt.workflow import check_work, evaluate_design, run
-from hsehv_ros.entry import run as run_node
+from hsehv_ros.entry import run as run_node, trace
 from hsehv_ros.parameters import ParameterError, Parameters, Spec, check
 from hsehv_ros.paths import PathRefused, check_writable, open_new
 from hsehv_sim.car import CAR_RANGES, SHOE_DISTANCE_RANGE, car_range
@@ -336,7 +336,9 @@ class OptimiserNode(Node):
         self.slot.cancel.set()
         if not self.slot.wait_free(CLOSE_WAIT):
             self.get_logger().warning(f'the running optimisation did not stop within {CLOSE_WAIT:g} s')
+        trace('run stopped')
         self.evaluator.close()
+        trace('worker ended')
         self.action.destroy()
 
     # -- parameters -> config -----------------------------------------------------------------
