@@ -14,9 +14,11 @@ if [ -f "$_hsehv_top/install/setup.bash" ]; then
   . "$_hsehv_top/install/setup.bash"
   case $_hsehv_u in *u*) set -u ;; esac
 fi
-# Network rule: DDS stays on this machine. With Fast DDS (the default RMW) the loopback profile binds
-# every UDP socket to 127.0.0.1 and discovers peers there (docs/setup.md, Network); it is the discovery
-# configuration, hence SYSTEM_DEFAULT. Any other RMW, or no profile: LOCALHOST.
+# Network rule (hard): DDS stays on this machine, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST always
+# (every datagram then goes to 127.0.0.1). With Fast DDS (the default RMW) the loopback profile also
+# puts its own receive sockets on 127.0.0.1; rmw_fastrtps still adds, under LOCALHOST, a UDPv4
+# transport of its own with one socket on 0.0.0.0 and one on each non-loopback address, which the
+# profile cannot remove (docs/setup.md, Network).
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 _hsehv_dds="$_hsehv_top/src/hsehv_ros/config/fastdds_loopback.xml"
 case "${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}" in
@@ -28,7 +30,6 @@ case "${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}" in
           export FASTRTPS_DEFAULT_PROFILES_FILE="$_hsehv_dds"
         fi
       done
-      export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
     fi
     ;;
 esac

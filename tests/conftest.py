@@ -32,13 +32,7 @@ def installed_executable(package: str, executable: str) -> Path:
 
 
 def discovery_range() -> str:
-    """SYSTEM_DEFAULT where scripts/env.sh applied the loopback-only Fast DDS profile (it then is the
-    discovery configuration), else LOCALHOST."""
-    profile = os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE') or os.environ.get(
-        'FASTRTPS_DEFAULT_PROFILES_FILE'
-    )
-    if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'SYSTEM_DEFAULT' and profile:
-        return 'SYSTEM_DEFAULT'
+    """LOCALHOST: the network rule (docs/setup.md, Network), whatever else scripts/env.sh applied."""
     return 'LOCALHOST'
 
 

@@ -1,6 +1,13 @@
-"""The loopback-only DDS profile (src/hsehv_ros/config/fastdds_loopback.xml, applied by scripts/env.sh):
-in a network namespace that also has a second interface (10.99.0.1), every UDP socket of a node is
-bound to 127.0.0.1, and two nodes still discover each other and exchange messages."""
+"""The network rule as scripts/env.sh applies it (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and, with
+Fast DDS, the profile src/hsehv_ros/config/fastdds_loopback.xml), in a network namespace that also
+has a second interface (10.99.0.1, IPv6 off so that the kernel itself sends nothing on it):
+
+- nothing is sent to a non-loopback address: no packet leaves the second interface, and (where
+  strace is installed) every datagram a node sends goes to 127.0.0.1;
+- what the profile adds: every socket on a DDS port (the ports a node receives on) is bound to
+  127.0.0.1; what remains elsewhere are rmw_fastrtps's own send sockets (ephemeral ports), at most
+  one on 0.0.0.0 and one per other address (docs/setup.md, Network);
+- two nodes still discover each other and exchange messages."""
 
 from __future__ import annotations
 
@@ -9,6 +16,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -33,34 +41,55 @@ print(' '.join(sorted(got)), flush=True)
 """
 
 NAMESPACE = r"""
-import json, os, subprocess, sys, time
+import json, os, re, shutil, subprocess, sys, time
 def ip(*args):
     subprocess.run(['ip', *args], check=True)
+for conf in ('all', 'default'):
+    with open(f'/proc/sys/net/ipv6/conf/{conf}/disable_ipv6', 'w') as f:
+        f.write('1')
 ip('link', 'set', 'lo', 'up')
 ip('link', 'set', 'lo', 'multicast', 'on')
 ip('link', 'add', 'hsehv0', 'type', 'veth', 'peer', 'name', 'hsehv1')
 ip('addr', 'add', '10.99.0.1/24', 'dev', 'hsehv0')
 ip('link', 'set', 'hsehv0', 'up')
 ip('link', 'set', 'hsehv1', 'up')
-node, seconds = sys.argv[1], sys.argv[2]
-procs = [subprocess.Popen([sys.executable, '-c', node, name, seconds], stdout=subprocess.PIPE, text=True)
-         for name in ('a', 'b')]
+def tx_packets():
+    out = subprocess.run(['ip', '-s', '-j', 'link', 'show', 'hsehv0'], capture_output=True, text=True)
+    return json.loads(out.stdout)[0]['stats64']['tx']['packets']
+node, seconds, trace = sys.argv[1], sys.argv[2], sys.argv[3]
+strace = shutil.which('strace')
+tx_before = tx_packets()
+procs = []
+for name in ('a', 'b'):
+    cmd = [sys.executable, '-c', node, name, seconds]
+    if strace and name == 'a':
+        cmd = [strace, '-f', '-qq', '-e', 'trace=sendto,sendmsg,sendmmsg,connect', '-o', trace, *cmd]
+    procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True))
 for p in procs:
     assert p.stdout.readline().strip() == 'up'
 time.sleep(3.0)  # discovery has run: every transport is open
 
-def udp_sockets(pid):
+def family(pid):
+    pids = [pid]
+    for task in os.listdir(f'/proc/{pid}/task'):
+        with open(f'/proc/{pid}/task/{task}/children') as f:
+            for child in f.read().split():
+                pids += family(int(child))
+    return pids
+
+def udp_sockets(top):
     inodes = set()
-    for fd in os.listdir(f'/proc/{pid}/fd'):
-        try:
-            link = os.readlink(f'/proc/{pid}/fd/{fd}')
-        except OSError:
-            continue
-        if link.startswith('socket:['):
-            inodes.add(link[8:-1])
+    for pid in family(top):  # the node, also under strace
+        for fd in os.listdir(f'/proc/{pid}/fd'):
+            try:
+                link = os.readlink(f'/proc/{pid}/fd/{fd}')
+            except OSError:
+                continue
+            if link.startswith('socket:['):
+                inodes.add(link[8:-1])
     bound = []
     for table in ('udp', 'udp6'):
-        with open(f'/proc/{pid}/net/{table}') as f:
+        with open(f'/proc/{top}/net/{table}') as f:
             for line in f.readlines()[1:]:
                 cols = line.split()
                 if cols[9] in inodes:
@@ -72,17 +101,25 @@ def udp_sockets(pid):
 
 sockets = {name: udp_sockets(p.pid) for name, p in zip('ab', procs)}
 heard = {name: p.communicate(timeout=120)[0].split() for name, p in zip('ab', procs)}
-print(json.dumps({'sockets': sockets, 'heard': heard}))
+sent_to = None
+if strace:
+    with open(trace) as f:
+        sent_to = sorted(set(re.findall(r'sin_addr=inet_addr\("([0-9.]+)"\)', f.read())))
+with open('/proc/sys/net/ipv4/ip_local_port_range') as f:
+    ephemeral = [int(v) for v in f.read().split()]
+left = tx_packets() - tx_before
+print(json.dumps({'sockets': sockets, 'heard': heard, 'sent_to': sent_to, 'left_on_hsehv0': left,
+                  'ephemeral': ephemeral}))
 """
 
 
-def run_in_namespace(env: dict[str, str]) -> dict:
+def run_in_namespace(env: dict[str, str], trace: Path) -> dict:
     if shutil.which('unshare') is None or shutil.which('ip') is None:
         pytest.skip('needs unshare and ip')
     if subprocess.run(['unshare', '--net', 'true'], capture_output=True, check=False).returncode != 0:
         pytest.skip('no network namespaces here (needs root)')
     out = subprocess.run(
-        ['unshare', '--net', sys.executable, '-c', NAMESPACE, NODE, '8'],
+        ['unshare', '--net', sys.executable, '-c', NAMESPACE, NODE, '10', str(trace)],
         capture_output=True,
         text=True,
         env=env,
@@ -102,28 +139,58 @@ def node_env(**change: str | None) -> dict[str, str]:
     return env
 
 
+def split(result: dict) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """Each node's sockets on DDS ports (where it receives) and on ephemeral ports (rmw's send sockets)."""
+    low, high = result['ephemeral']
+    dds = {
+        n: [b for b in bound if not low <= int(b.rsplit(':', 1)[1]) <= high]
+        for n, bound in result['sockets'].items()
+    }
+    send = {
+        n: [b for b in bound if low <= int(b.rsplit(':', 1)[1]) <= high]
+        for n, bound in result['sockets'].items()
+    }
+    return dds, send
+
+
+def assert_nothing_sent_off_loopback(result: dict) -> None:
+    assert result['left_on_hsehv0'] == 0, result
+    if result['sent_to'] is not None:  # strace installed: every destination of node a
+        assert result['sent_to'] == ['127.0.0.1'], result
+
+
 @pytest.mark.ros
 @pytest.mark.slow
-def test_with_the_profile_every_udp_socket_is_on_loopback_and_nodes_talk():
+def test_under_the_rule_nothing_leaves_loopback_and_the_profile_receives_on_loopback_only(tmp_path):
+    assert os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST', (
+        'scripts/env.sh must export LOCALHOST'
+    )
     if os.environ.get('FASTDDS_DEFAULT_PROFILES_FILE') != str(PROFILE):
         pytest.fail('scripts/env.sh did not apply the loopback profile (FASTDDS_DEFAULT_PROFILES_FILE)')
-    result = run_in_namespace(node_env())
-    for name, bound in result['sockets'].items():
-        assert bound, f'node {name} has no UDP socket: the probe did not see its transports'
-        assert all(b.startswith('127.0.0.1:') for b in bound), (name, bound)
+    result = run_in_namespace(node_env(), tmp_path / 'strace.txt')
+    assert_nothing_sent_off_loopback(result)
+    dds, send = split(result)
+    for name in dds:
+        assert dds[name], f'node {name} has no UDP socket on a DDS port: the probe did not see its transports'
+        assert all(b.startswith('127.0.0.1:') for b in dds[name]), (name, result['sockets'])
+        elsewhere = [b for b in send[name] if not b.startswith('127.0.0.1:')]
+        assert len([b for b in elsewhere if b.startswith('0.0.0.0:')]) <= 1, (name, result['sockets'])
+        assert len([b for b in elsewhere if b.startswith('10.99.0.1:')]) <= 1, (name, result['sockets'])
     assert result['heard'] == {'a': ['a', 'b'], 'b': ['a', 'b']}, result
 
 
 @pytest.mark.ros
 @pytest.mark.slow
-def test_without_the_profile_localhost_discovery_still_binds_every_interface():
-    """The check above can fail: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone (issue 16, item 12)."""
+def test_without_the_profile_localhost_discovery_still_receives_on_every_interface(tmp_path):
+    """The check above can fail: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone (issue 16, item 12).
+    Nothing is sent elsewhere then either, but the DDS ports are bound on 0.0.0.0."""
     env = node_env(
         FASTDDS_DEFAULT_PROFILES_FILE=None,
         FASTRTPS_DEFAULT_PROFILES_FILE=None,
         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
     )
-    result = run_in_namespace(env)
-    bound = [b for sockets in result['sockets'].values() for b in sockets]
-    assert any(b.startswith(('0.0.0.0:', '10.99.0.1:')) for b in bound), bound
+    result = run_in_namespace(env, tmp_path / 'strace.txt')
+    assert_nothing_sent_off_loopback(result)
+    dds, _ = split(result)
+    assert any(b.startswith('0.0.0.0:') for bound in dds.values() for b in bound), result['sockets']
     assert result['heard'] == {'a': ['a', 'b'], 'b': ['a', 'b']}, result

@@ -1,9 +1,11 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  hsehv: Fast DDS transports on loopback only (scripts/env.sh exports FASTDDS_DEFAULT_PROFILES_FILE
-  and, for a Jazzy Fast DDS 2, FASTRTPS_DEFAULT_PROFILES_FILE to this file; with it ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT). ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST alone
-  keeps discovery datagrams on 127.0.0.1 but still binds UDP sockets on 0.0.0.0 and on every
-  address of the machine; with this profile every UDP socket of a node is bound to 127.0.0.1.
+  hsehv: Fast DDS receive sockets on loopback (scripts/env.sh exports FASTDDS_DEFAULT_PROFILES_FILE
+  and, for a Jazzy Fast DDS 2, FASTRTPS_DEFAULT_PROFILES_FILE to this file, with
+  ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, the network rule). LOCALHOST alone keeps every datagram
+  on 127.0.0.1 but binds the DDS ports on 0.0.0.0; with this profile they are bound to 127.0.0.1.
+  Under LOCALHOST rmw_fastrtps adds a UDPv4 transport of its own (no interface restriction) after
+  loading this file: its two send sockets, one on 0.0.0.0 and one on each other address, remain.
 
   - udp_loopback: UDPv4 restricted to 127.0.0.1; discovery by unicast to the participant ports on
     127.0.0.1 (initial peers, no multicast locators: metatraffic unicast on 127.0.0.1);
