@@ -43,7 +43,7 @@ DEFAULT_CAR = REPO / 'src' / 'hsehv_sim' / 'config' / 'simulator.yaml'
 
 ROUNDS = int(os.environ.get('HSEHV_STOP_ROUNDS', '30'))
 """Graph stops in all (the issue asks for at least 30); HSEHV_STOP_ROUNDS runs more while hunting a race."""
-PARALLEL = int(os.environ.get('HSEHV_STOP_PARALLEL', '6'))
+PARALLEL = int(os.environ.get('HSEHV_STOP_PARALLEL', '3'))
 """Graphs started and stopped together (one wave)."""
 STOP_BOUND = 2.0
 """Every node must have exited this long after the signal [s] (issue 16)."""
