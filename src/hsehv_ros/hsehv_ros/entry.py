@@ -10,6 +10,9 @@
   ignored so that a second Ctrl-C cannot cut a bag or a report in half; ``close()`` must be bounded;
 - after ``run()`` SIGINT and SIGTERM stay ignored (the process is ending), so that a second signal
   during the interpreter's teardown cannot end it with -SIGINT instead of the exit code;
+- a Ctrl-C while the node is being built only marks the stop (a KeyboardInterrupt inside the
+  constructor would leave a half-built node, a worker process or an open bag, that nothing
+  closes); once built, the node is closed at once without spinning;
 - a take interrupted by the signal counts as the clean stop it is: a KeyboardInterrupt raised while
   pybind11 converts the arguments of ``take_message`` reaches us as "RuntimeError: Unable to convert
   call argument '0'", and a take on an entity whose context the signal shut down fails likewise;
