@@ -87,7 +87,19 @@ def _on_sigint(signum: int, frame: object) -> None:
 
 def _on_sigterm(signum: int, frame: object) -> None:
     trace('signal')
-    _signalled.set()  # rclpy's own handler, which chains to this one, shuts the context down
+    _signalled.set()
+    # rclpy's own handler shuts the context down too, but from a thread of its own and without
+    # waking an executor made meanwhile: a SIGTERM while the executor was being made left it
+    # waiting for ever (1 stop in 30 under load). Raised here, it stops the node as Ctrl-C does.
+    if not _building:
+        raise KeyboardInterrupt
+
+
+def _quiet_after_signal(unraisable: object) -> None:
+    """After a stop signal, an rclpy object half made when the context went down complains in its
+    ``__del__`` ("Exception ignored in ... Executor.__del__"): expected then, and not shown."""
+    if not _signalled.is_set():
+        sys.__unraisablehook__(unraisable)
 
 
 def run(
@@ -135,6 +147,7 @@ def _run(
     # from a genuine error when spinning ends in a RuntimeError.
     signal.signal(signal.SIGINT, _on_sigint)
     signal.signal(signal.SIGTERM, _on_sigterm)
+    sys.unraisablehook = _quiet_after_signal
     try:
         with rclpy.init(args=args) as init:
             context = getattr(init, 'context', None)
