@@ -369,7 +369,9 @@ def summary(rounds: list[Round]) -> str:
 def test_graph_stops_clean_within_2_s_every_time(ros_env_for, ros_domain, tmp_path, capsys):
     pytest.importorskip('rclpy')
     env = dict(ros_env_for, PYTHONFAULTHANDLER='1', HSEHV_STOP_TRACE='1')
-    domains = [1 + (ros_domain + slot) % 200 for slot in range(1, PARALLEL + 1)]  # not the test's own
+    # not the test's own nor another xdist worker's (workers take ros_domain + 0..3: tests/conftest.py)
+    domains = [ros_domain + 4 * slot for slot in range(1, PARALLEL + 1)]
+    assert max(domains) <= 232, domains
     rounds = [Round(i, env, tmp_path / f'round{i}', domains[i % PARALLEL]) for i in range(ROUNDS)]
     busy = subprocess.Popen([sys.executable, '-c', 'while True: pass'])  # races show under load
     t0 = time.monotonic()
