@@ -66,7 +66,7 @@ class States:
     def __init__(self, node, *, forces: bool = False):
         self.blocks: list[CarState] = []
         self.forces: list[GuideForce] = []
-        node.create_subscription(CarState, 'car/state', self.blocks.append, STREAM_QOS)
+        self.sub = node.create_subscription(CarState, 'car/state', self.blocks.append, STREAM_QOS)
         if forces:
             node.create_subscription(GuideForce, 'guide/force', self.forces.append, stream_qos_lockstep())
 
@@ -160,6 +160,10 @@ def test_closed_loop_ride_through_the_graph_equals_the_in_process_evaluation(sta
     states = States(rclpy_node, forces=True)
     sim = start_node('hsehv_sim', 'simulator', *plant_params())
     ctl = start_node('hsehv_control', 'guide_controller')
+    # rail_profile waits for a car/state subscriber as *it* sees the graph; the simulator must have
+    # matched ours too before the first block (volatile: a block sent before is not ours)
+    assert rclpy_node.spin_until(lambda: states.sub.get_publisher_count() >= 1, 60.0), sim.output()
+    time.sleep(0.5)
     rail = start_node('hsehv_sim', 'rail_profile', *rail_params())
     n = int(round(TRAVEL / SPEED / 1e-3)) + 1
     assert rclpy_node.spin_until(states.ended, 600.0), (

@@ -33,6 +33,7 @@ test that sent the signal can tell where the time of a stop went).
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -60,6 +61,19 @@ STARTUP_ERRORS: tuple[type[BaseException], ...] = (
 
 
 _signalled = threading.Event()
+
+TEARDOWN_LIMIT = 1.0
+"""Longest wait for the DDS teardown (executor, node, context) once the node's own ``close()`` is
+done [s]. Fast DDS 3.2 can deadlock while a participant is destroyed and a peer leaves at the same
+moment (seen 1 in 30 lockstep graph stops: the main thread in ``DomainParticipant::set_listener``
+under ``rmw_destroy_node``, a discovery thread in ``on_reader_discovery`` waiting for its lock; the
+class of eProsima/Fast-DDS#6193). Nothing the node owns is left then: the process says so in one
+line and ends with its exit code. Should the blocked call hold the interpreter's lock, the C-level
+fallback (faulthandler, :data:`FALLBACK_AFTER` later) ends it with exit code 1 and the stacks."""
+
+FALLBACK_AFTER = 4.0
+"""Seconds after :data:`TEARDOWN_LIMIT` at which a teardown blocked with the interpreter's lock held
+ends the process (exit code 1, the stacks on stderr)."""
 _TRACE = os.environ.get('HSEHV_STOP_TRACE', '') == '1'
 
 
@@ -210,6 +224,7 @@ def _close(node: Node, executor: Executor | None) -> None:
         if callable(close):
             close()
             trace('closed')
+        _bound_teardown(node.get_name(), TEARDOWN_LIMIT)
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
             trace('executor shut down')
@@ -219,3 +234,21 @@ def _close(node: Node, executor: Executor | None) -> None:
         for sig, handler in previous.items():
             if handler is not None:
                 signal.signal(sig, handler)
+
+
+def _bound_teardown(name: str, limit: float) -> None:
+    """End the process with exit code 0 if the DDS teardown has not ended it ``limit`` s from now
+    (see :data:`TEARDOWN_LIMIT`)."""
+
+    def expire() -> None:
+        print(
+            f'{name}: DDS teardown not finished {limit:g} s after the node closed; ending the '
+            'process (nothing of the node is lost)',
+            file=sys.stderr,
+        )
+        _end(0)
+
+    timer = threading.Timer(limit, expire)
+    timer.daemon = True
+    timer.start()
+    faulthandler.dump_traceback_later(limit + FALLBACK_AFTER, exit=True)
