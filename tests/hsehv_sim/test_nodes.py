@@ -365,10 +365,11 @@ def test_survey_change_at_run_time_refused_without_echo(start_node, rclpy_node, 
 def test_first_trip_waits_for_named_subscribers_then_times_out(start_node, rclpy_node):
     listener = Listener(rclpy_node)  # subscribes shoe_excitation (and car/imu, published by nobody)
     rclpy_node.destroy_subscription(listener.imu_sub)
+    # 10 s: time for rail_profile to discover our shoe_excitation subscription on a loaded machine
     rail = start_node(
         'hsehv_sim',
         'rail_profile',
-        *ros_args(*TRIP, 'wait_for:=[shoe_excitation=1, car/imu=1]', 'wait_timeout:=3.0'),
+        *ros_args(*TRIP, 'wait_for:=[shoe_excitation=1, car/imu=1]', 'wait_timeout:=10.0'),
     )
     assert rclpy_node.spin_until(lambda: 'waits for subscribers' in rail.output(), 30.0), rail.output()
     assert 'car/imu 0 of 1' in rail.output()
