@@ -12,6 +12,7 @@ import pytest
 
 NODE = r"""
 import sys, time
+START = time.monotonic()
 from rclpy.node import Node
 from hsehv_ros.entry import run
 from hsehv_ros.parameters import ParameterError
@@ -30,7 +31,16 @@ class Busy(Node):
         print('ready', flush=True)
 
     def tick(self):
+        if '--crash' in sys.argv and time.monotonic() - START > 0.5:
+            raise ValueError('a genuine error in a callback')
         self.pub.publish(__import__('std_msgs.msg').msg.Float64(data=time.time()))
+
+    def destroy_node(self):
+        if '--stuck-teardown' in sys.argv:  # as a DDS participant destruction that never returns
+            time.sleep(60.0)
+        if '--slow-teardown' in sys.argv:  # longer than the bound
+            time.sleep(3.0)
+        super().destroy_node()
 
     def close(self):
         time.sleep(0.3)  # a bounded close (a recorder draining) that a second signal must not cut
@@ -89,3 +99,27 @@ def test_signal_while_the_node_is_built_still_closes_it(sig):
     assert proc.returncode == 0, err
     assert 'Traceback' not in err, err
     assert 'closed' in out, (out, err)
+
+
+def test_a_teardown_that_never_returns_is_bounded_after_close():
+    """Fast DDS can deadlock while a participant is destroyed (hsehv_ros.entry.TEARDOWN_LIMIT): once
+    the node has closed, the process ends with its exit code and one line, not never."""
+    proc = start('--stuck-teardown')
+    wait_ready(proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    out, err = proc.communicate(timeout=30)
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, err
+    assert 'closed' in out and 'DDS teardown not finished 1 s after the node closed' in err, err
+    assert 'Traceback' not in err, err
+    assert took < 10.0, took  # a bound, not the 60 s of the stuck call
+
+
+def test_a_genuine_error_keeps_its_exit_code():
+    """The teardown bound is for stops only: an error while spinning still ends with its traceback and
+    a non-zero exit code, however long the process then takes to end."""
+    proc = start('--crash', '--slow-teardown')
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode not in (0, None), (proc.returncode, err)
+    assert 'ValueError: a genuine error in a callback' in err, err

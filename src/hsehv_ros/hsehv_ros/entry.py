@@ -178,6 +178,7 @@ def _run(
             finally:
                 _building = False
             executor: Executor | None = None
+            stopped = False  # a stop, not an error: only then is the DDS teardown bounded
             try:
                 if _signalled.is_set():  # stopped while it was being built: closed at once
                     raise KeyboardInterrupt
@@ -186,15 +187,16 @@ def _run(
                 executor = executor_factory() if executor_factory is not None else SingleThreadedExecutor()
                 executor.add_node(node)
                 executor.spin()
+                stopped = True
             except (KeyboardInterrupt, ExternalShutdownException):
-                pass
+                stopped = True
             except RuntimeError:
                 if rclpy.ok() and not _signalled.is_set():
                     raise
-                # a signal arrived while a message was being taken: a clean stop
+                stopped = True  # a signal arrived while a message was being taken: a clean stop
             finally:
                 trace('spun')
-                _close(node, executor)
+                _close(node, executor, bounded=stopped)
     except KeyboardInterrupt:  # a signal between init and spin, or during rclpy's own shutdown
         pass
     except ExternalShutdownException:
@@ -215,7 +217,7 @@ def _run(
     return 0
 
 
-def _close(node: Node, executor: Executor | None) -> None:
+def _close(node: Node, executor: Executor | None, *, bounded: bool) -> None:
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for sig in previous:
         signal.signal(sig, signal.SIG_IGN)
@@ -224,19 +226,25 @@ def _close(node: Node, executor: Executor | None) -> None:
         if callable(close):
             close()
             trace('closed')
-        _bound_teardown(node.get_name(), TEARDOWN_LIMIT)
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-            trace('executor shut down')
-        node.destroy_node()
-        trace('node destroyed')
+        timer = _bound_teardown(node.get_name(), TEARDOWN_LIMIT) if bounded else None
+        try:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+                trace('executor shut down')
+            node.destroy_node()
+            trace('node destroyed')
+        except BaseException:
+            if timer is not None:  # an error's own exit code, not the watchdog's 0
+                timer.cancel()
+                faulthandler.cancel_dump_traceback_later()
+            raise
     finally:
         for sig, handler in previous.items():
             if handler is not None:
                 signal.signal(sig, handler)
 
 
-def _bound_teardown(name: str, limit: float) -> None:
+def _bound_teardown(name: str, limit: float) -> threading.Timer:
     """End the process with exit code 0 if the DDS teardown has not ended it ``limit`` s from now
     (see :data:`TEARDOWN_LIMIT`)."""
 
@@ -252,3 +260,4 @@ def _bound_teardown(name: str, limit: float) -> None:
     timer.daemon = True
     timer.start()
     faulthandler.dump_traceback_later(limit + FALLBACK_AFTER, exit=True)
+    return timer
