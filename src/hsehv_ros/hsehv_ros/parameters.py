@@ -207,11 +207,9 @@ class Parameters:
         self._node = node
         self._specs = {s.name: s for s in specs}
         self._on_change = on_change
-        defaults = load_defaults(package, config_file, node_name or node.get_name())
-        if not defaults and node_name is None:
-            # a node renamed at start (``-r __node:=left_car``) keeps its executable's defaults: the
-            # section named after the config file (optimiser.yaml: ``optimiser``)
-            defaults = load_defaults(package, config_file, Path(config_file).stem)
+        # the executable's section (optimiser.yaml: ``optimiser``), not the node's name at run time:
+        # a node renamed at start (``-r __node:=left_car``) keeps its package defaults
+        defaults = load_defaults(package, config_file, node_name or Path(config_file).stem)
         missing = [s.name for s in specs if s.name not in defaults]
         if missing:
             msg = f'no default for {", ".join(missing)} in config/{config_file} of {package}'
