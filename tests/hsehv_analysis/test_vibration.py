@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hsehv_analysis.iso.vibration import half_cycle_peaks, nearest_rank, peak_to_peak
+from hsehv_analysis.iso.vibration import HalfCycles, half_cycle_peaks, nearest_rank, peak_to_peak
 from hsehv_analysis.iso.weighting import analog_response, apply_exact
 
 
@@ -83,3 +83,31 @@ def test_half_cycle_peak_indices_are_each_half_cycles_first_maximum() -> None:
         expect = [s + int(np.argmax(np.abs(data[s:e]))) for s, e in zip(starts, ends)]
         np.testing.assert_array_equal(where, expect)
         np.testing.assert_array_equal(peaks, np.abs(data[expect]))
+
+
+@pytest.mark.parametrize('hysteresis', [0.0, 0.05])
+def test_windows_of_shared_half_cycles_equal_each_window_split_again(hysteresis: float) -> None:
+    """HalfCycles.window is peak_to_peak of the window's own samples, bit for bit, for every window:
+    ties, exact zeros, a sign change on the window's first or last sample, windows with fewer than
+    two inner half-cycles, empty ones and ones past the end."""
+    rng = np.random.default_rng(3)
+    fs = 512.0
+    data = np.round(apply_exact(rng.standard_normal(6000), fs, 'Wd'), 2)  # rounded: ties and zeros
+    data[1000:1040] = 0.0
+    cycles = HalfCycles(data, hysteresis=hysteresis)
+    changes = np.flatnonzero((data[1:] >= 0) != (data[:-1] >= 0)) + 1
+    windows = [(int(a), int(b)) for a, b in rng.integers(0, data.size, size=(300, 2))]
+    windows += [(int(c), int(c) + 400) for c in changes[:20]] + [(int(c) - 400, int(c)) for c in changes[40:60]]
+    windows += [(int(c) - 1, int(c)) for c in changes[:10]] + [(500, 500), (900, 899), (5000, 7000), (0, 5999)]
+    for i1, i2 in windows:
+        expect = peak_to_peak(data[i1 : i2 + 1], fs, hysteresis=hysteresis)
+        got = cycles.window(i1, i2, fs)
+        assert repr(got) == repr(expect), (i1, i2)
+
+
+def test_windows_of_a_signal_with_nan_are_split_again() -> None:
+    data = np.sin(np.arange(4000) / 7.0)
+    data[1500] = np.nan
+    cycles = HalfCycles(data)
+    for i1, i2 in [(100, 3000), (1600, 3900), (0, 1400)]:
+        assert repr(cycles.window(i1, i2, 256.0)) == repr(peak_to_peak(data[i1 : i2 + 1], 256.0))

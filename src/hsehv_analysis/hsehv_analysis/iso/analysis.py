@@ -13,6 +13,7 @@ from hsehv_analysis.errors import ConfigError, NoRunError, RecordingError
 from hsehv_analysis.iso.boundaries import (
     Boundaries,
     BoundaryOptions,
+    RunShape,
     Sensitivity,
     boundary_sensitivity,
     place_boundaries,
@@ -23,7 +24,7 @@ from hsehv_analysis.iso.limits import Verdict, evaluate, get_preset
 from hsehv_analysis.iso.motion import MotionMetrics, lsq_slope, motion_metrics
 from hsehv_analysis.iso.runs import RunSegmenter, Segment, SegmenterOptions
 from hsehv_analysis.iso.sound import SoundLevels, sound_levels
-from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
+from hsehv_analysis.iso.vibration import HalfCycles, PeakToPeak
 from hsehv_analysis.iso.weighting import (
     AXIS_WEIGHTING,
     MOTION_CUTOFF_HZ,
@@ -400,11 +401,13 @@ def analyse_segment(seg: Segment, options: AnalysisOptions | None = None) -> Run
     accel = motion_lowpass(z, fs)
     vel = velocity(accel, fs, at_rest_end=seg.ended_at_rest)
     dist = distance(vel, fs)
-    bnd = place_boundaries(t_rel, accel, vel, dist, fs, options.boundaries)
+    shape = RunShape(accel, vel, fs) if options.boundaries.mode != 'manual' else None
+    bnd = place_boundaries(t_rel, accel, vel, dist, fs, options.boundaries, shape=shape)
     warnings += bnd.warnings
     i0, i1, i2, i3 = bnd.indices
     vib: dict[str, AxisResult] = {}
     weighted: dict[str, FloatArray] = {}
+    cycles: dict[str, HalfCycles] = {}
     for axis, data in (('x', x), ('y', y), ('z', z)):
         name = AXIS_WEIGHTING[axis]
         if axis in rec.absent or not np.any(rec_axis(rec, axis)):
@@ -418,7 +421,8 @@ def analyse_segment(seg: Segment, options: AnalysisOptions | None = None) -> Run
         else:
             w = Biquads.weighting(name, fs)(data - data[: max(1, round(fs))].mean())
         weighted[axis] = w
-        pp = peak_to_peak(w[i1 : i2 + 1], fs, hysteresis=options.hysteresis)
+        cycles[axis] = HalfCycles(w, hysteresis=options.hysteresis)
+        pp = cycles[axis].window(i1, i2, fs)
         first = math.nan
         if math.isfinite(pp.max_time):
             first = float(t_rel[i1]) + pp.max_time
@@ -443,6 +447,8 @@ def analyse_segment(seg: Segment, options: AnalysisOptions | None = None) -> Run
         weighted,
         {a: v.pp for a, v in vib.items()},
         hysteresis=options.hysteresis,
+        cycles=cycles,
+        shape=shape,
     )
     warnings += sens.warnings
     lateral = np.hypot(np.nan_to_num(weighted['x']), np.nan_to_num(weighted['y']))

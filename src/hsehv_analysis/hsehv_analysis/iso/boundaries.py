@@ -31,7 +31,7 @@ from scipy.ndimage import uniform_filter1d
 
 from hsehv_analysis.errors import ConfigError, RecordingError
 from hsehv_analysis.iso.runs import Segment
-from hsehv_analysis.iso.vibration import PeakToPeak, peak_to_peak
+from hsehv_analysis.iso.vibration import HalfCycles, PeakToPeak
 from hsehv_analysis.recordings.recording import Recording
 from hsehv_core.units import MG
 
@@ -116,7 +116,7 @@ def _edge(a: FloatArray, peak: int, step: int) -> float:
     return float(-icpt / slope)
 
 
-class _RunShape:
+class RunShape:
     """What every boundary rule of one run starts from: speed, the acceleration peaks and the outer edges.
 
     Computed once per run however many rules are tried (:func:`boundary_sensitivity`).
@@ -154,7 +154,7 @@ def place_boundaries(
     fs: float,
     options: BoundaryOptions,
     *,
-    _shape: _RunShape | None = None,
+    shape: RunShape | None = None,
 ) -> Boundaries:
     """Place boundaries 0-3 on one run.
 
@@ -165,6 +165,7 @@ def place_boundaries(
         dist: Travelled height [m].
         fs: Sample rate [Hz].
         options: Mode and parameters.
+        shape: The run's shape, if the caller has it already (it is computed here otherwise).
 
     """
     n = times.size
@@ -176,7 +177,7 @@ def place_boundaries(
         if options.manual[0] < times[0] - slack or options.manual[3] > times[-1] + slack:
             warnings.append('manual boundaries outside the run data were clipped to it')
     else:
-        shape = _shape if _shape is not None else _RunShape(accel, vel, fs)
+        shape = shape if shape is not None else RunShape(accel, vel, fs)
         speed, vmax_i, e0, e3 = shape.speed, shape.vmax_i, shape.e0, shape.e3
         if options.mode == 'jerk':
             e1, e2 = shape.jerk_edges()
@@ -195,7 +196,7 @@ def place_boundaries(
         edges[2] = max(edges[2], edges[1])
         edges[3] = max(edges[3], edges[2])
         idx = [int(round(e)) for e in edges]
-        tf = [float(np.interp(e, np.arange(n), times)) for e in edges]
+        tf = np.interp(edges, np.arange(n), times).tolist()
         span = tf[2] - tf[1]
         if span <= 0:
             warnings.append('no constant-speed region: vibration and sound statistics are empty')
@@ -239,12 +240,17 @@ def boundary_sensitivity(
     reported: dict[str, PeakToPeak],
     *,
     hysteresis: float = 0.0,
+    cycles: dict[str, HalfCycles] | None = None,
+    shape: RunShape | None = None,
 ) -> Sensitivity:
     """Recompute max pk-pk and A95 with boundaries 1 and 2 from every admissible rule.
 
     The rules are the velocity plateau at fractions 0.90-0.98 of v_max and the jerk rule; the range
     of each statistic includes the reported value. A spread above 5 % of the reported value is
     warned about: the result then depends on where the constant-speed region is taken to begin or end.
+
+    ``cycles`` (the half-cycles of each weighted signal) and ``shape`` (the run's shape) are what the
+    caller has already computed for the reported value; without them they are computed here.
     """
     rules = [BoundaryOptions('velocity_plateau', fraction=f) for f in ADMISSIBLE_FRACTIONS]
     rules.append(BoundaryOptions('jerk'))
@@ -254,22 +260,27 @@ def boundary_sensitivity(
         a: {'max_pkpk': [reported[a].max_pkpk], 'a95': [reported[a].a95]} for a in axes
     }
     seen: dict[tuple[str, int, int], PeakToPeak] = {}  # rules that place the same boundaries: computed once
-    try:
-        shape: _RunShape | None = _RunShape(accel, vel, fs)
-    except (ValueError, IndexError):
-        shape = None
+    if shape is None:
+        try:
+            shape = RunShape(accel, vel, fs)
+        except (ValueError, IndexError):
+            shape = None
+    cycles = dict(cycles or {})
+    for a in axes:
+        if a not in cycles:
+            cycles[a] = HalfCycles(weighted[a], hysteresis=hysteresis)
     for rule in rules:
         try:
             if shape is None:
                 raise ValueError('no run shape')  # as place_boundaries would for every rule
-            b = place_boundaries(times, accel, vel, dist, fs, rule, _shape=shape)
+            b = place_boundaries(times, accel, vel, dist, fs, rule, shape=shape)
         except (ValueError, IndexError):
             continue
         _, i1, i2, _ = b.indices
         for a in axes:
             key = (a, i1, i2)
             if key not in seen:
-                seen[key] = peak_to_peak(weighted[a][i1 : i2 + 1], fs, hysteresis=hysteresis)
+                seen[key] = cycles[a].window(i1, i2, fs)
             pp = seen[key]
             if math.isfinite(pp.max_pkpk):
                 values[a]['max_pkpk'].append(pp.max_pkpk)
@@ -421,6 +432,7 @@ __all__ = [
     'SENSITIVITY_LIMIT',
     'Boundaries',
     'BoundaryOptions',
+    'RunShape',
     'Sensitivity',
     'boundary_sensitivity',
     'manual_segment',

@@ -67,6 +67,47 @@ def half_cycle_peaks(data: FloatArray, hysteresis: float = 0.0) -> tuple[FloatAr
     return peaks, where
 
 
+class HalfCycles:
+    """The half-cycles of one whole weighted signal, from which the peak-to-peak statistics of any of
+    its windows are taken without splitting the window again.
+
+    A window's inner half-cycles (its first and last are cut by it and dropped) are the signal's
+    half-cycles that start after the window's first sample and end at or before its last: the same
+    samples, so the same peaks and the same first maximum. :meth:`window` therefore returns exactly
+    what :func:`peak_to_peak` returns for the window's samples. That holds for finite signals without
+    hysteresis (which merges neighbours and so depends on the window's edges); otherwise
+    :meth:`window` computes the window as :func:`peak_to_peak` does.
+    """
+
+    def __init__(self, data: npt.ArrayLike, *, hysteresis: float = 0.0) -> None:
+        self.data = np.asarray(data, dtype=np.float64)
+        self.hysteresis = hysteresis
+        self.shared = hysteresis <= 0 and bool(np.all(np.isfinite(self.data)))
+        if self.shared:
+            self.peaks, self.where = half_cycle_peaks(self.data)
+            sign = self.data >= 0
+            self.starts = np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
+
+    def window(self, i1: int, i2: int, fs: float) -> PeakToPeak:
+        """:func:`peak_to_peak` of ``data[i1 : i2 + 1]``."""
+        if not self.shared:
+            return peak_to_peak(self.data[i1 : i2 + 1], fs, hysteresis=self.hysteresis)
+        # inner half-cycles k: starts[k] > i1 and starts[k + 1] <= i2 (a sign change inside the window)
+        lo = int(np.searchsorted(self.starts, i1, side='right'))
+        hi = int(np.searchsorted(self.starts, i2, side='right')) - 1  # last start <= i2 ends the last inner one
+        peaks, where = self.peaks[lo:hi], self.where[lo:hi] - i1
+        return _from_peaks(peaks, where, fs)
+
+
+def _from_peaks(peaks: FloatArray, where: npt.NDArray[np.int64], fs: float) -> PeakToPeak:
+    """The statistics of a window's inner half-cycles (their peaks and the peaks' sample indices)."""
+    if peaks.size < 2:
+        return PeakToPeak(math.nan, math.nan, 0, math.nan)
+    pp = peaks[:-1] + peaks[1:]
+    k = int(np.argmax(pp))
+    return PeakToPeak(float(pp[k]), nearest_rank(pp), int(pp.size), float(where[k + 1]) / fs)
+
+
 def peak_to_peak(data: npt.ArrayLike, fs: float, *, hysteresis: float = 0.0) -> PeakToPeak:
     """Return max peak-to-peak, A95 (nearest rank) and N of a weighted signal window.
 
@@ -74,9 +115,4 @@ def peak_to_peak(data: npt.ArrayLike, fs: float, *, hysteresis: float = 0.0) -> 
     """
     arr = np.asarray(data, dtype=np.float64)
     peaks, where = half_cycle_peaks(arr, hysteresis)
-    peaks, where = peaks[1:-1], where[1:-1]
-    if peaks.size < 2:
-        return PeakToPeak(math.nan, math.nan, 0, math.nan)
-    pp = peaks[:-1] + peaks[1:]
-    k = int(np.argmax(pp))
-    return PeakToPeak(float(pp[k]), nearest_rank(pp), int(pp.size), float(where[k + 1]) / fs)
+    return _from_peaks(peaks[1:-1], where[1:-1], fs)

@@ -141,8 +141,24 @@ def apply_exact(data: npt.ArrayLike, fs: float, params: WeightingParams | str) -
         return x.copy()
     nfft = spfft.next_fast_len(n + int(math.ceil(PAD_S * fs)), real=True)
     spec = spfft.rfft(x - x.mean(), nfft)
-    spec *= analog_response(np.fft.rfftfreq(nfft, 1.0 / fs), params)
+    params = get_weighting(params) if isinstance(params, str) else params
+    if nfft <= CACHED_NFFT:
+        spec *= _exact_response(params, nfft, float(fs))
+    else:
+        spec *= analog_response(np.fft.rfftfreq(nfft, 1.0 / fs), params)
     return spfft.irfft(spec, nfft)[:n]
+
+
+CACHED_NFFT = 65536
+"""Longest transform whose response :func:`apply_exact` keeps for the next signal [1] (1 MB each; the
+padded transform lengths are the few fast ones, so runs of similar length share them)."""
+
+
+@functools.lru_cache(maxsize=16)
+def _exact_response(params: WeightingParams, nfft: int, fs: float) -> npt.NDArray[np.complex128]:
+    h = analog_response(np.fft.rfftfreq(nfft, 1.0 / fs), params)
+    h.flags.writeable = False
+    return h
 
 
 def _bilinear_prewarped(b: list[float], a: list[float], f0: float, fs: float) -> FloatArray:
