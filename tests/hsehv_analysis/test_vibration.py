@@ -97,8 +97,15 @@ def test_windows_of_shared_half_cycles_equal_each_window_split_again(hysteresis:
     cycles = HalfCycles(data, hysteresis=hysteresis)
     changes = np.flatnonzero((data[1:] >= 0) != (data[:-1] >= 0)) + 1
     windows = [(int(a), int(b)) for a, b in rng.integers(0, data.size, size=(300, 2))]
-    windows += [(int(c), int(c) + 400) for c in changes[:20]] + [(int(c) - 400, int(c)) for c in changes[40:60]]
-    windows += [(int(c) - 1, int(c)) for c in changes[:10]] + [(500, 500), (900, 899), (5000, 7000), (0, 5999)]
+    windows += [(int(c), int(c) + 400) for c in changes[:20]] + [
+        (int(c) - 400, int(c)) for c in changes[40:60]
+    ]
+    windows += [(int(c) - 1, int(c)) for c in changes[:10]] + [
+        (500, 500),
+        (900, 899),
+        (5000, 7000),
+        (0, 5999),
+    ]
     for i1, i2 in windows:
         expect = peak_to_peak(data[i1 : i2 + 1], fs, hysteresis=hysteresis)
         got = cycles.window(i1, i2, fs)

@@ -94,7 +94,9 @@ class HalfCycles:
             return peak_to_peak(self.data[i1 : i2 + 1], fs, hysteresis=self.hysteresis)
         # inner half-cycles k: starts[k] > i1 and starts[k + 1] <= i2 (a sign change inside the window)
         lo = int(np.searchsorted(self.starts, i1, side='right'))
-        hi = int(np.searchsorted(self.starts, i2, side='right')) - 1  # last start <= i2 ends the last inner one
+        hi = (
+            int(np.searchsorted(self.starts, i2, side='right')) - 1
+        )  # last start <= i2 ends the last inner one
         peaks, where = self.peaks[lo:hi], self.where[lo:hi] - i1
         return _from_peaks(peaks, where, fs)
 
