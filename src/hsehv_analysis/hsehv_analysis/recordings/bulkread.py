@@ -27,6 +27,7 @@ import operator
 import struct
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -41,10 +42,13 @@ from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 from rosbags.typesys.store import Typestore
 
 from hsehv_analysis.recordings.cdr import Fields, decode_at
+from hsehv_analysis.recordings.sqlite_pages import open_pages
 from hsehv_analysis.recordings.typestore import CARSTATE, FLOAT64
 
 ENABLED = True
 """Read rosbag2 bags in bulk where possible (False: always rosbags' per-message iterator)."""
+PAGES = True
+"""Read sqlite3 files from their pages where possible (False: rosbags' query in blocks)."""
 
 FETCH_ROWS = 8192
 """sqlite3 rows fetched per block [1] (about 3 MB of Imu messages: larger blocks only add memory)."""
@@ -271,7 +275,7 @@ def _blocks(
     for (storage, connmap, asked), chunks in zip(plan, orders):
         acc = np.asarray(sorted(k for k, c in connmap.items() if c.id in acc_ids), dtype=np.int64)
         if chunks is None:
-            yield from _sqlite3_blocks(storage, asked, acc, sound)
+            yield from _sqlite3_file(storage, asked, acc, sound)
             continue
         ids = np.asarray(sorted(connmap), dtype=np.int64)
         for chunk in chunks:
@@ -280,18 +284,53 @@ def _blocks(
                 yield block
 
 
-def _sqlite3_blocks(
+def _sqlite3_file(
     storage: Sqlite3Reader, asked: list[Connection], acc: IntArray, sound: _Sound
 ) -> Iterator[Block]:
-    """Sqlite3Reader.messages' query (to the order of its arguments), fetched FETCH_ROWS rows at a time."""
+    """The messages of one sqlite3 file: from its pages while rowid order is the query's order (the
+    usual case), from Sqlite3Reader.messages' query otherwise or from where that order ends."""
+    assert storage.dbconn is not None
+    pages = open_pages(Path(storage.path), storage.dbconn) if PAGES else None
+    if pages is None:
+        yield from _sqlite3_blocks(storage, asked, acc, sound)
+        return
+    ids = np.asarray(sorted({x.id for x in asked}), dtype=np.int64)
+    for cells in pages.groups():
+        pick = np.isin(cells.topic, ids)
+        if not pick.any():
+            continue
+        chosen = cells.topic[pick]
+        is_acc = np.isin(chosen, acc) if acc.size != ids.size else np.ones(chosen.size, dtype=bool)
+        block = sound.block(cells.buf, cells.start[pick], cells.size[pick], cells.timestamp[pick], is_acc)
+        if block.starts.size:
+            yield block
+    if pages.resume is not None:
+        yield from _sqlite3_blocks(storage, asked, acc, sound, after=pages.resume)
+
+
+def _sqlite3_blocks(
+    storage: Sqlite3Reader,
+    asked: list[Connection],
+    acc: IntArray,
+    sound: _Sound,
+    *,
+    after: tuple[int, int] | None = None,
+) -> Iterator[Block]:
+    """Sqlite3Reader.messages' query (to the order of its arguments), fetched FETCH_ROWS rows at a time;
+    ``after``: only the rows after this (timestamp, rowid) in the query's order."""
     ids = tuple({x.id for x in asked})
+    more = ''
+    args: tuple[int, ...] = ids
+    if after is not None:
+        more = ' AND messages.timestamp >= ? AND (messages.timestamp > ? OR messages.id > ?)'
+        args = (*ids, after[0], after[0], after[1])
     query = (
         'SELECT topics.id,messages.timestamp,messages.data '
         'FROM messages JOIN topics ON messages.topic_id=topics.id '
-        f'WHERE topics.id IN ({",".join("?" for _ in ids)}) ORDER BY timestamp'
+        f'WHERE topics.id IN ({",".join("?" for _ in ids)}){more} ORDER BY timestamp'
     )
     assert storage.dbconn is not None
-    cur = iter(storage.dbconn.execute(query, ids))
+    cur = iter(storage.dbconn.execute(query, args))
     while True:
         rows = list(itertools.islice(cur, FETCH_ROWS))
         if not rows:
@@ -516,4 +555,14 @@ def _split(parts: list[Any], n: int) -> tuple[list[Any], list[Any]]:
     return head, parts
 
 
-__all__ = ['ENABLED', 'FETCH_ROWS', 'Batch', 'BagReader', 'Batches', 'Block', 'FolderSqlite3', 'bulk_blocks']
+__all__ = [
+    'ENABLED',
+    'FETCH_ROWS',
+    'PAGES',
+    'Batch',
+    'BagReader',
+    'Batches',
+    'Block',
+    'FolderSqlite3',
+    'bulk_blocks',
+]

@@ -103,17 +103,30 @@ class Fields:
     """Read fixed-width values at ``pos + offset`` for many positions in a buffer (new arrays).
 
     Positions one stride apart (messages of one size, one after another: the usual case) are read
-    as strided views of the buffer; any others byte by byte.
+    as strided views of the buffer. Any others (rows of an sqlite3 page, messages between others)
+    are taken from views of the buffer as ``dtype`` elements, one view per byte shift: a value at
+    byte p is element (p - q) / width of the view shifted by q = p mod width. The positions are
+    grouped by their residue once, for every field read.
     """
 
     def __init__(self, buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64]) -> None:
         """Positions ``pos`` [byte] in ``buf``."""
         self.buf, self.pos = buf, pos
         self.step = 0
+        self._groups: tuple[npt.NDArray[np.intp], list[int], npt.NDArray[np.int64]] | None = None
         if pos.size > 1:
             step = int(pos[1] - pos[0])
             if step > 0 and np.all(np.diff(pos) == step):
                 self.step = step
+
+    def _by_residue(self) -> tuple[npt.NDArray[np.intp], list[int], npt.NDArray[np.int64]]:
+        """(order that groups the positions by their residue mod 8, the groups' bounds, the positions in it)."""
+        if self._groups is None:
+            residue = (self.pos & 7).astype(np.uint8)
+            order = np.argsort(residue, kind='stable')
+            bounds = [0, *np.cumsum(np.bincount(residue, minlength=8)).tolist()]
+            self._groups = (order, bounds, self.pos[order])
+        return self._groups
 
     def get(self, offset: int, width: int, dtype: str) -> npt.NDArray:
         """The ``dtype`` value of ``width`` bytes at every position plus ``offset``."""
@@ -121,7 +134,26 @@ class Fields:
         start = int(pos[0]) + offset if n else 0
         if n and self.step >= width and start >= 0 and int(pos[-1]) + offset + width <= buf.size:
             return np.ndarray((n,), dtype=dtype, buffer=buf, offset=start, strides=(self.step,)).copy()
-        return buf[(pos + offset)[:, None] + np.arange(width)].view(dtype)[:, 0]
+        kind = np.dtype(dtype)
+        if kind.itemsize != width or width not in (1, 2, 4, 8) or n < 64:
+            rows = np.lib.stride_tricks.sliding_window_view(buf, width)  # rows of width bytes, one per byte
+            return rows[pos + offset].view(dtype)[:, 0]
+        if width == 1:
+            return buf[pos + offset].view(kind)
+        order, bounds, grouped = self._by_residue()
+        if n and (int(grouped.min()) + offset < 0 or int(grouped.max()) + offset + width > buf.size):
+            raise IndexError(f'a field of {width} bytes at offset {offset} outside the buffer')
+        found = np.empty(n, dtype=kind)
+        for r in range(8):
+            lo, hi = bounds[r], bounds[r + 1]
+            if lo == hi:
+                continue
+            q = (r + offset) % width
+            view = np.ndarray(((buf.size - q) // width,), dtype=kind, buffer=buf, offset=q)
+            found[lo:hi] = view[(grouped[lo:hi] + (offset - q)) // width]
+        out = np.empty(n, dtype=kind)
+        out[order] = found
+        return out
 
 
 def gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:

@@ -1,0 +1,411 @@
+"""A rosbag2 sqlite3 file's messages read from its B-tree pages, many pages at a time.
+
+rosbags opens sqlite3 files ``immutable=1`` (the file is the whole database: no journal, no WAL)
+and iterates ``SELECT ... ORDER BY timestamp``, one row per Python call. Every row costs SQLite's
+virtual machine and three Python objects; for an hour of Imu at 512 Hz that is longer than the
+whole analysis. This module reads the same file as the same bytes: the ``messages`` table's leaf
+pages in key (rowid) order, every cell of a group of pages parsed at once with numpy, following the
+file format (https://www.sqlite.org/fileformat2.html).
+
+Rowid order is the query's order when, and only when, the ``timestamp_idx`` index that the query
+scans lists the rows in rowid order (timestamps never decrease along the rowids, ties in rowid
+order: the index's own order). :func:`open_pages` checks that on the index's pages before any
+message is read, and checks that the query does scan that index. Anything it does not expect (a
+page size, a schema, an index or a query plan not rosbag2's, an index cell too long for its page,
+rows out of order) gives None: the caller then runs rosbags' query. A malformed page met while
+reading raises :class:`PageError`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from hsehv_analysis.recordings.cdr import gather
+
+IntArray = npt.NDArray[np.int64]
+U8Array = npt.NDArray[np.uint8]
+
+MAGIC = b'SQLite format 3\x00'
+GROUP_PAGES = 2048
+"""Leaf pages read and parsed at once [1] (8 MB at rosbag2's 4 KB pages)."""
+_PAD = 16
+"""Zero bytes after every buffer, so that fixed-width reads near its end stay inside it."""
+_TABLE_LEAF, _TABLE_INTERIOR, _INDEX_LEAF, _INDEX_INTERIOR = 13, 5, 10, 2
+_INT_SIZE = np.array([0, 1, 2, 3, 4, 6, 8, 8, 0, 0], dtype=np.int64)
+"""Body size of the integer serial types 0-9 [byte] (7, a float, is refused where it is met)."""
+_COLUMNS = [
+    ('id', 'INTEGER', 1),
+    ('topic_id', 'INTEGER', 0),
+    ('timestamp', 'INTEGER', 0),
+    ('data', 'BLOB', 0),
+]
+"""rosbag2's messages table: (name, type, part of the primary key)."""
+
+
+class PageError(ValueError):
+    """A page of the file is not what the file format says it must be."""
+
+
+@dataclass
+class Cells:
+    """The rows of one group of leaf pages, in rowid order."""
+
+    buf: U8Array
+    """The group's pages, and the reassembled data of rows that overflow their page."""
+    rowid: IntArray
+    topic: IntArray
+    timestamp: IntArray
+    """[ns]"""
+    start: IntArray
+    """Start of each row's data in ``buf`` [byte]."""
+    size: IntArray
+    """Size of each row's data [byte]."""
+
+
+def _be(buf: U8Array, pos: IntArray, width: int) -> IntArray:
+    """Unsigned big-endian integers of ``width`` (1, 2 or 4) bytes at ``pos``."""
+    out = buf[pos].astype(np.int64)
+    for k in range(1, width):
+        out = (out << 8) | buf[pos + k]
+    return out
+
+
+def varints(buf: U8Array, pos: IntArray) -> tuple[IntArray, IntArray]:
+    """SQLite varints at ``pos``: (value, length [byte]); 7 bits a byte, big-endian, the 9th byte whole."""
+    b = buf[pos].astype(np.int64)
+    short = b < 0x80
+    if short.all():  # one byte each: the usual case for counts and serial types
+        return b, np.ones(pos.size, dtype=np.int64)
+    b1 = buf[pos + 1].astype(np.int64)
+    b2 = buf[pos + 2].astype(np.int64)
+    two = ~short & (b1 < 0x80)
+    three = ~short & ~two & (b2 < 0x80)
+    if np.all(short | two | three):  # up to three bytes: sizes, rowids below 2 million
+        value = np.where(
+            short, b, np.where(two, ((b & 0x7F) << 7) | b1, ((b & 0x7F) << 14) | ((b1 & 0x7F) << 7) | b2)
+        )
+        return value, np.where(short, 1, np.where(two, 2, 3))
+    value = b & 0x7F
+    length = np.where(short, 1, 0)
+    for k in range(1, 9):
+        live = length == 0
+        if not live.any():
+            break
+        b = buf[np.minimum(pos + k, buf.size - 1)].astype(np.int64)
+        if k == 8:
+            value = np.where(live, (value << 8) | b, value)
+            length[live] = 9
+            break
+        value = np.where(live, (value << 7) | (b & 0x7F), value)
+        length[live & (b < 0x80)] = k + 1
+    return value, length
+
+
+def _ints(buf: U8Array, pos: IntArray, stype: IntArray) -> IntArray:
+    """Record integers of serial types ``stype`` (1-6, 8, 9) at ``pos``: big-endian two's complement."""
+    size = _INT_SIZE[stype]
+    if size.size and np.all(stype == stype[0]) and int(size[0]) == 1:  # one byte each (a topic id)
+        return buf[pos].view(np.int8).astype(np.int64)
+    raw = gather(buf, pos, 8, '>u8').astype(np.uint64)
+    out = np.zeros(pos.size, dtype=np.int64)
+    widths = [int(size[0])] if size.size and np.all(size == size[0]) else np.unique(size).tolist()
+    for width in widths:
+        if width == 0:
+            continue
+        at = size == width
+        val = raw[at] >> np.uint64(64 - 8 * width)
+        if width == 8:
+            out[at] = val.view(np.int64)
+        else:
+            signed = val.astype(np.int64)
+            out[at] = np.where(signed >= 1 << (8 * width - 1), signed - (1 << (8 * width)), signed)
+    out[stype == 9] = 1
+    return out
+
+
+class PageFile:
+    """An sqlite3 database file read page by page (1-based page numbers, as the format counts them)."""
+
+    def __init__(self, path: Path) -> None:
+        self.fd = os.open(path, os.O_RDONLY)
+        try:
+            head = os.pread(self.fd, 100, 0)
+            if len(head) < 100 or head[:16] != MAGIC:
+                raise PageError(f'{path}: not an sqlite3 database')
+            size = int.from_bytes(head[16:18], 'big')
+            self.page_size = 65536 if size == 1 else size
+            self.usable = self.page_size - head[20]
+            if head[21:24] != b'\x40\x20\x20' or self.usable < 480:
+                raise PageError(f'{path}: unexpected payload fractions or page size')
+            self.pages = os.fstat(self.fd).st_size // self.page_size
+        except BaseException:
+            os.close(self.fd)
+            raise
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+    def _pread(self, out: U8Array, first: int, count: int) -> None:
+        want = count * self.page_size
+        if os.preadv(self.fd, [memoryview(out)[:want]], (first - 1) * self.page_size) != want:
+            raise PageError('short read')
+
+    def read(self, numbers: IntArray) -> tuple[U8Array, IntArray]:
+        """The pages ``numbers`` in one buffer (padded) and each page's offset in it [byte].
+
+        Pages of one B-tree lie between another's (a table's between its index's): when they fill at
+        least half their span, the span is read at once and the pages are found in it.
+        """
+        ps = self.page_size
+        if numbers.size == 0:
+            return np.zeros(_PAD, dtype=np.uint8), np.zeros(0, dtype=np.int64)
+        first, last = int(numbers.min()), int(numbers.max())
+        if first < 1 or last > self.pages:
+            raise PageError(f'page number out of the file (1-{self.pages})')
+        if last - first + 1 <= 2 * numbers.size:
+            out = np.empty((last - first + 1) * ps + _PAD, dtype=np.uint8)
+            out[-_PAD:] = 0
+            self._pread(out, first, last - first + 1)
+            return out, (numbers - first) * ps
+        out = np.empty(numbers.size * ps + _PAD, dtype=np.uint8)
+        out[-_PAD:] = 0
+        for k, number in enumerate(numbers.tolist()):
+            self._pread(out[k * ps :], number, 1)
+        return out, np.arange(numbers.size, dtype=np.int64) * ps
+
+    def page(self, number: int) -> U8Array:
+        """One page (padded)."""
+        return self.read(np.array([number], dtype=np.int64))[0]
+
+    def header_at(self, number: int) -> int:
+        """Offset of the B-tree page header in page ``number`` (page 1 starts with the file header)."""
+        return 100 if number == 1 else 0
+
+
+def _cell_offsets(buf: U8Array, heads: IntArray, bases: IntArray, width: int) -> tuple[IntArray, IntArray]:
+    """(page index, absolute offset in ``buf``) of every cell of the pages whose headers are at ``heads``."""
+    ncell = _be(buf, heads + 3, 2)
+    page = np.repeat(np.arange(heads.size), ncell)
+    first = np.cumsum(ncell) - ncell
+    k = np.arange(page.size) - first[page]
+    ptr = _be(buf, heads[page] + width + 2 * k, 2)
+    return page, bases[page] + ptr
+
+
+def _interior(pf: PageFile, number: int, kind: int) -> tuple[list[int], U8Array, IntArray]:
+    """Children (in order, the right-most last) of an interior page of ``kind``, its buffer, cell offsets."""
+    buf = pf.page(number)
+    head = pf.header_at(number)
+    if buf[head] != kind:
+        raise PageError(f'page {number}: type {buf[head]}, expected {kind}')
+    _, cells = _cell_offsets(buf, np.array([head]), np.array([0]), 12)
+    children = _be(buf, cells, 4).tolist() + [int(_be(buf, np.array([head + 8]), 4)[0])]
+    return children, buf, cells
+
+
+def _kind(pf: PageFile, number: int) -> int:
+    return int(pf.page(number)[pf.header_at(number)])
+
+
+def _table_leaves(pf: PageFile, root: int) -> IntArray:
+    """The leaf pages of a table B-tree in key order (level by level: SQLite's B-trees are balanced, and
+    every leaf's type is checked when it is read)."""
+    level = [root]
+    for _ in range(32):
+        if _kind(pf, level[0]) == _TABLE_LEAF:
+            return np.asarray(level, dtype=np.int64)
+        level = [c for number in level for c in _interior(pf, number, _TABLE_INTERIOR)[0]]
+    raise PageError('the table B-tree is too deep (a cycle)')
+
+
+def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
+    """Every row of the table leaf pages ``numbers``."""
+    buf, bases = pf.read(numbers)
+    heads = bases + np.where(numbers == 1, 100, 0)
+    if not np.all(buf[heads] == _TABLE_LEAF):
+        raise PageError('a table leaf changed type')
+    _, cell = _cell_offsets(buf, heads, bases, 8)
+    psize, l1 = varints(buf, cell)
+    rowid, l2 = varints(buf, cell + l1)
+    rec = cell + l1 + l2
+    hsize, h0 = varints(buf, rec)
+    t_id, h1 = varints(buf, rec + h0)
+    t_topic, h2 = varints(buf, rec + h0 + h1)
+    t_time, h3 = varints(buf, rec + h0 + h1 + h2)
+    t_data, h4 = varints(buf, rec + h0 + h1 + h2 + h3)
+    ok = (
+        (hsize == h0 + h1 + h2 + h3 + h4)
+        & (t_id == 0)  # the INTEGER PRIMARY KEY is the rowid, stored as NULL
+        & (t_topic >= 1) & (t_topic <= 9) & (t_topic != 7)
+        & (t_time >= 1) & (t_time <= 9) & (t_time != 7)
+        & (t_data >= 12) & (t_data % 2 == 0)  # a BLOB
+    )  # fmt: skip
+    if not np.all(ok):
+        raise PageError('a messages row that is not (NULL, integer, integer, blob)')
+    s_topic, s_time = _INT_SIZE[t_topic], _INT_SIZE[t_time]
+    size = (t_data - 12) // 2
+    if not np.all(psize == hsize + s_topic + s_time + size):
+        raise PageError('a messages row whose length does not add up')
+    body = rec + hsize
+    topic = _ints(buf, body, t_topic)
+    stamp = _ints(buf, body + s_topic, t_time)
+    start = body + s_topic + s_time
+    over = np.flatnonzero(psize > pf.usable - 35)
+    if over.size:
+        buf, start = _overflow(pf, buf, cell + l1 + l2, psize, start, size, over)
+    if np.any(np.diff(rowid) <= 0):
+        raise PageError('rowids out of order in the table')
+    return Cells(buf, rowid, topic, stamp, start, size)
+
+
+def _overflow(
+    pf: PageFile,
+    buf: U8Array,
+    payload: IntArray,
+    psize: IntArray,
+    start: IntArray,
+    size: IntArray,
+    rows: IntArray,
+) -> tuple[U8Array, IntArray]:
+    """Rows whose payload continues on overflow pages: their data reassembled after ``buf``."""
+    u = pf.usable
+    lo, hi = ((u - 12) * 32 // 255) - 23, u - 35
+    extra: list[bytes] = []
+    at = buf.size - _PAD
+    start = start.copy()
+    for i in rows.tolist():
+        p = int(psize[i])
+        k = lo + (p - lo) % (u - 4)
+        local = k if k <= hi else lo
+        parts = [buf[int(payload[i]) : int(payload[i]) + local].tobytes()]
+        nxt = int.from_bytes(buf[int(payload[i]) + local : int(payload[i]) + local + 4].tobytes(), 'big')
+        got = local
+        while got < p:
+            if not 1 <= nxt <= pf.pages:
+                raise PageError('an overflow chain leaves the file')
+            page = pf.page(nxt)
+            take = min(u - 4, p - got)
+            parts.append(page[4 : 4 + take].tobytes())
+            got += take
+            nxt = int.from_bytes(page[:4].tobytes(), 'big')
+        whole = b''.join(parts)
+        data = whole[int(start[i] - payload[i]) :]
+        if len(data) != int(size[i]):
+            raise PageError('an overflowing row does not add up')
+        start[i] = at
+        at += len(data)
+        extra.append(data)
+    tail = np.frombuffer(b''.join(extra) + bytes(_PAD), dtype=np.uint8)
+    return np.concatenate([buf[: buf.size - _PAD], tail]), start
+
+
+class MessagePages:
+    """The messages table of one rosbag2 sqlite3 file, read in groups of leaf pages (see the module).
+
+    Before a group is handed out, its rows are checked to be the next rows of rosbags' query: their
+    timestamps never decrease, and no row after them has a timestamp below theirs. The second is
+    counted on the timestamp index, one range per group (rows from the previous group's highest
+    timestamp to this group's): every row in that range must be one read already. A group that fails
+    is not handed out; :attr:`resume` then says where the query takes over: after (timestamp, rowid).
+    """
+
+    def __init__(self, pf: PageFile, leaves: IntArray, conn: Any) -> None:
+        self.pf, self.leaves, self.conn = pf, leaves, conn
+        self.resume: tuple[int, int] | None = None
+
+    def close(self) -> None:
+        """Close the file (the groups' iterator does at its end)."""
+        if self.pf.fd >= 0:
+            self.pf.close()
+            self.pf.fd = -1
+
+    def _count(self, lo: int, hi: int | None) -> int:
+        if hi is None:
+            return int(next(iter(self.conn.execute(_COUNT_FROM, (lo,))))[0])
+        return int(next(iter(self.conn.execute(_COUNT_RANGE, (lo, hi))))[0])
+
+    def groups(self, *, pages: int | None = None) -> Iterator[Cells]:
+        """The rows in rosbags' order, ``pages`` leaf pages at a time, while rowid order is that order."""
+        top = _INT64_MIN  # highest timestamp handed out
+        at_top = 0  # rows handed out with that timestamp
+        last = (_INT64_MIN, -1)  # (timestamp, rowid) of the last row handed out
+        pages = pages or GROUP_PAGES
+        try:
+            for lo in range(0, self.leaves.size, pages):
+                cells = _leaf_cells(self.pf, self.leaves[lo : lo + pages])
+                ts, rowid = cells.timestamp, cells.rowid
+                if not ts.size:
+                    continue
+                if int(rowid[0]) <= last[1]:
+                    raise PageError('rowids out of order in the table')
+                hi = int(ts.max())
+                ordered = int(ts[0]) >= top and bool(np.all(ts[1:] >= ts[:-1]))
+                if ordered and hi > top:
+                    # every row with top <= timestamp < hi: the ones at top already read and this group's
+                    ours = (at_top if top > _INT64_MIN else 0) + int(np.count_nonzero(ts < hi))
+                    ordered = self._count(top, hi) == ours
+                if not ordered:
+                    self.resume = last
+                    return
+                at_top = (at_top if hi == top else 0) + int(np.count_nonzero(ts == hi))
+                top = hi
+                last = (int(ts[-1]), int(rowid[-1]))
+                yield cells
+            if top > _INT64_MIN and self._count(top, None) != at_top:
+                raise PageError('the timestamp index holds rows that the table does not')
+        finally:
+            self.close()
+
+
+_INT64_MIN = -(2**63)
+_COUNT_RANGE = 'SELECT count(*) FROM messages WHERE timestamp >= ? AND timestamp < ?'
+_COUNT_FROM = 'SELECT count(*) FROM messages WHERE timestamp >= ?'
+_ROSBAGS_QUERY = (
+    'SELECT topics.id,messages.timestamp,messages.data '
+    'FROM messages JOIN topics ON messages.topic_id=topics.id WHERE topics.id IN (1,2) ORDER BY timestamp'
+)
+
+
+def _plan(conn: Any, query: str, args: tuple[int, ...] = ()) -> list[str]:
+    return [str(row[3]) for row in conn.execute(f'EXPLAIN QUERY PLAN {query}', args)]
+
+
+def open_pages(path: Path, conn: Any) -> MessagePages | None:
+    """The messages table of the rosbag2 sqlite3 file ``path`` (``conn``: rosbags' connection to it), or
+    None when the file is not one read this way (see the module text)."""
+    schema = [(str(r[1]), str(r[2]).upper(), int(r[5])) for r in conn.execute('PRAGMA table_info(messages)')]
+    if schema != _COLUMNS:
+        return None
+    index = [tuple(r[:3]) for r in conn.execute("PRAGMA index_xinfo('timestamp_idx')")]
+    if [(r[1], r[2]) for r in index] != [(2, 'timestamp'), (-1, None)]:
+        return None
+    plan = _plan(conn, _ROSBAGS_QUERY)
+    if not any('SCAN messages USING INDEX timestamp_idx' in p for p in plan):
+        return None
+    if any('TEMP B-TREE' in p for p in plan):
+        return None
+    for query, args in ((_COUNT_RANGE, (0, 1)), (_COUNT_FROM, (0,))):
+        if not any('COVERING INDEX timestamp_idx' in p for p in _plan(conn, query, args)):
+            return None
+    roots = dict(
+        conn.execute("SELECT name, rootpage FROM sqlite_master WHERE type='table' AND name='messages'")
+    )
+    if set(roots) != {'messages'}:
+        return None
+    pf = PageFile(path)
+    try:
+        leaves = _table_leaves(pf, int(roots['messages']))
+    except BaseException:
+        pf.close()
+        raise
+    return MessagePages(pf, leaves, conn)
+
+
+__all__ = ['GROUP_PAGES', 'Cells', 'MessagePages', 'PageError', 'PageFile', 'open_pages', 'varints']
