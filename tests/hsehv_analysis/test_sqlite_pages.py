@@ -248,3 +248,28 @@ def test_varints_of_every_length() -> None:
     got, lengths = varints(buf, np.asarray(pos, dtype=np.int64))
     assert [int(x) & (2**64 - 1) for x in got] == values
     assert lengths.tolist() == [9 if v >= 2**56 else max(1, (v.bit_length() + 6) // 7) for v in values]
+
+
+def test_rows_of_one_layout_are_copied_whole_not_parsed_one_by_one(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """The fast case stays the fast case: an Imu file's rows are copied as rows of one layout; only
+    rows of another layout are parsed on their own: the sound messages, and the first 127 rows (a
+    rowid below 128 is a one-byte varint, the rest of the first group's are two bytes)."""
+    parsed: list[int] = []
+    real = sqlite_pages._parse
+
+    def spy(pf: Any, buf: Any, cell: Any) -> Any:
+        parsed.append(int(cell.size))
+        return real(pf, buf, cell)
+
+    monkeypatch.setattr(sqlite_pages, '_parse', spy)
+    plain = _write(tmp_path / 'plain', 'sqlite3', _imu_rows())
+    rows, _ = _rows_from_pages(_db3(plain))
+    assert rows == _rows_from_sqlite(_db3(plain)) and sum(parsed) == 127
+    parsed.clear()
+    mixed = _write(tmp_path / 'mixed', 'sqlite3', _imu_rows(sound_every=50), sound=True)
+    rows, _ = _rows_from_pages(_db3(mixed))
+    assert rows == _rows_from_sqlite(_db3(mixed))
+    sound = sum(1 for t, _, _ in rows if t == 2)
+    assert sound > 0 and sound <= sum(parsed) <= sound + 127

@@ -1,11 +1,14 @@
-"""Bulk reading of rosbag2 bags: whole MCAP chunks and large sqlite3 blocks instead of one message at a time.
+"""Bulk reading of rosbag2 bags: whole MCAP chunks and sqlite3 pages instead of one message at a time.
 
 rosbags' reader hands out one message per Python call (MCAP: a heap merge over per-chunk generators;
 sqlite3: one row per call through two generators). :func:`bulk_blocks` gives the same messages, in
 the same order, as :class:`Block`\\ s of thousands: every message of an MCAP chunk at once (the chunk
 decompressed as its record says, its message records located through the chunk's message index
-and checked against the records themselves), or blocks of FETCH_ROWS rows of the very query rosbags
-runs on an sqlite3 file. The acceleration messages of a block are then decoded all at once at fixed
+and checked against the records themselves), or the rows of thousands of an sqlite3 file's leaf
+pages at once (:mod:`hsehv_analysis.recordings.sqlite_pages`: while the file's rowid order is the
+order of rosbags' query, checked on its timestamp index; from there on, or for a file not laid out
+as rosbag2 lays it out, blocks of FETCH_ROWS rows of the very query rosbags runs). The acceleration
+messages of a block are then decoded all at once at fixed
 offsets (:func:`hsehv_analysis.recordings.cdr.decode_at`); the sound messages (few) one by one.
 :class:`Batches`
 cuts the blocks into the bag reader's batches, so that its per-batch rules hold unchanged.

@@ -120,7 +120,7 @@ class Fields:
                 self.step = step
 
     def _by_residue(self) -> tuple[npt.NDArray[np.intp], list[int], npt.NDArray[np.int64]]:
-        """(order that groups the positions by their residue mod 8, the groups' bounds, the positions in it)."""
+        """(the order grouping the positions by residue mod 8, the groups' bounds, the ordered positions)."""
         if self._groups is None:
             residue = (self.pos & 7).astype(np.uint8)
             order = np.argsort(residue, kind='stable')

@@ -226,12 +226,146 @@ def _table_leaves(pf: PageFile, root: int) -> IntArray:
 
 
 def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
-    """Every row of the table leaf pages ``numbers``."""
+    """Every row of the table leaf pages ``numbers``.
+
+    Rows laid out as the group's last (the same payload size, rowid length and record header: one
+    message type of one size, the usual case) are copied whole into one array of equal rows, whose
+    fields are then read at fixed offsets; every other row is parsed on its own (:func:`_parse`).
+    """
     buf, bases = pf.read(numbers)
     heads = bases + np.where(numbers == 1, 100, 0)
     if not np.all(buf[heads] == _TABLE_LEAF):
         raise PageError('a table leaf changed type')
     _, cell = _cell_offsets(buf, heads, bases, 8)
+    # the layout of the group's last row: rowids only grow, and with them the length of their varint
+    lay = _layout(buf, int(cell[-1]), pf.usable) if cell.size else None
+    if lay is None:
+        out = _parse(pf, buf, cell)
+    else:
+        out = _rows_like(pf, buf, cell, lay)
+    if np.any(np.diff(out.rowid) <= 0):
+        raise PageError('rowids out of order in the table')
+    return out
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """The bytes of one row's cell that every row of this layout shares, and where its fields lie."""
+
+    width: int
+    """Cell size [byte] (no overflow)."""
+    psize: bytes
+    """The payload size varint."""
+    rowid_len: int
+    header: bytes
+    """The record header (its size and the four serial types)."""
+    at_header: int
+    topic: tuple[int, int]
+    """(serial type, offset in the cell) of topic_id; likewise the timestamp."""
+    stamp: tuple[int, int]
+    data: tuple[int, int]
+    """(offset in the cell, size) of the message."""
+
+
+def _layout(buf: U8Array, cell: int, usable: int) -> _Layout | None:
+    """The layout of the cell at ``cell``, or None if it is not one to copy whole (it overflows)."""
+    at = np.array([cell], dtype=np.int64)
+    psize, l1 = (int(v[0]) for v in varints(buf, at))
+    _, l2 = (int(v[0]) for v in varints(buf, at + l1))
+    rec = cell + l1 + l2
+    parts = []
+    pos = rec
+    for _ in range(5):
+        v, n = (int(x[0]) for x in varints(buf, np.array([pos], dtype=np.int64)))
+        parts.append(v)
+        pos += n
+    hsize, t_id, t_topic, t_time, t_data = parts
+    if (
+        pos - rec != hsize
+        or t_id != 0
+        or not (1 <= t_topic <= 9 and t_topic != 7 and 1 <= t_time <= 9 and t_time != 7)
+        or t_data < 12
+        or t_data % 2
+        or psize > usable - 35
+        or l2 > 8
+        or l1 + l2 + psize < 16 + hsize  # rows too short to compare 16 bytes of
+    ):
+        return None
+    s_topic, s_time = int(_INT_SIZE[t_topic]), int(_INT_SIZE[t_time])
+    size = (t_data - 12) // 2
+    if psize != hsize + s_topic + s_time + size:
+        return None
+    body = l1 + l2 + hsize
+    return _Layout(
+        width=l1 + l2 + psize,
+        psize=buf[cell : cell + l1].tobytes(),
+        rowid_len=l2,
+        header=buf[rec : rec + hsize].tobytes(),
+        at_header=l1 + l2,
+        topic=(t_topic, body),
+        stamp=(t_time, body + s_topic),
+        data=(body + s_topic + s_time, size),
+    )
+
+
+def _column_int(rows: U8Array, offset: int, stype: int) -> IntArray:
+    """The record integer of serial type ``stype`` at ``offset`` of every row of ``rows`` (n, width)."""
+    width = int(_INT_SIZE[stype])
+    n = rows.shape[0]
+    if stype in (8, 9):
+        return np.full(n, stype - 8, dtype=np.int64)
+    if width in (1, 2, 4, 8):
+        view = np.ndarray((n,), dtype=f'>i{width}', buffer=rows, offset=offset, strides=(rows.shape[1],))
+        return view.astype(np.int64)
+    val = np.zeros(n, dtype=np.int64)
+    for k in range(width):
+        val = (val << 8) | rows[:, offset + k]
+    return np.where(val >= 1 << (8 * width - 1), val - (1 << (8 * width)), val)
+
+
+def _words(rows: U8Array, n: int, width: int, offset: int) -> npt.NDArray[np.uint64]:
+    """The 8 bytes at ``offset`` of each of ``n`` rows of ``width`` bytes, as big-endian integers."""
+    return np.ndarray((n,), dtype='>u8', buffer=rows, offset=offset, strides=(width,)).astype(np.uint64)
+
+
+def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, lay: _Layout) -> Cells:
+    """The rows of ``cell``: those of layout ``lay`` copied whole, the others parsed one by one."""
+    w, n = lay.width, cell.size
+    inside = cell + w <= buf.size - _PAD
+    cells_as_rows = np.ndarray((buf.size - w + 1,), dtype=np.dtype((np.void, w)), buffer=buf, strides=(1,))
+    flat = cells_as_rows[np.where(inside, cell, 0)].view(np.uint8)  # n rows of w bytes, one after another
+    # the bytes every row of the layout shares: payload size, the high bits of the rowid varint, header
+    head = lay.psize + bytes([0x80] * (lay.rowid_len - 1) + [0]) + lay.header
+    mask = b'\xff' * len(lay.psize) + b'\x80' * lay.rowid_len + b'\xff' * len(lay.header)
+    like = inside.copy()
+    for at in range(0, len(head), 8):
+        part, keep = head[at : at + 8], mask[at : at + 8]
+        pad = 8 - len(part)
+        want = int.from_bytes(part + bytes(pad), 'big')
+        bits = int.from_bytes(keep + bytes(pad), 'big')
+        like &= (_words(flat, n, w, at) & np.uint64(bits)) == np.uint64(want)
+    r0 = len(lay.psize)
+    rowid = np.zeros(n, dtype=np.int64)
+    for k in range(lay.rowid_len):
+        rowid = (rowid << 7) | (flat[r0 + k : n * w : w] & 0x7F)
+    rows = flat[: n * w].reshape(n, w)
+    topic = _column_int(rows, lay.topic[1], lay.topic[0])
+    stamp = _column_int(rows, lay.stamp[1], lay.stamp[0])
+    start = np.arange(n, dtype=np.int64) * w + lay.data[0]
+    size = np.full(n, lay.data[1], dtype=np.int64)
+    if like.all():
+        return Cells(flat, rowid, topic, stamp, start, size)
+    # rows of another layout (another message type or size, an overflowing one): parsed on their own,
+    # their data after the copied rows
+    other = np.flatnonzero(~like)
+    rest = _parse(pf, buf, cell[other])
+    rowid[other], topic[other], stamp[other] = rest.rowid, rest.topic, rest.timestamp
+    start[other], size[other] = rest.start + n * w, rest.size
+    return Cells(np.concatenate([flat[: n * w], rest.buf]), rowid, topic, stamp, start, size)
+
+
+def _parse(pf: PageFile, buf: U8Array, cell: IntArray) -> Cells:
+    """The rows whose cells start at ``cell`` in ``buf``, each parsed as the file format says."""
     psize, l1 = varints(buf, cell)
     rowid, l2 = varints(buf, cell + l1)
     rec = cell + l1 + l2
@@ -260,8 +394,6 @@ def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
     over = np.flatnonzero(psize > pf.usable - 35)
     if over.size:
         buf, start = _overflow(pf, buf, cell + l1 + l2, psize, start, size, over)
-    if np.any(np.diff(rowid) <= 0):
-        raise PageError('rowids out of order in the table')
     return Cells(buf, rowid, topic, stamp, start, size)
 
 
