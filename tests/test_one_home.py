@@ -185,6 +185,12 @@ ROWS: list[tuple[str, str, set[str], set[str]]] = [
         {'hsehv_analysis/hsehv_analysis/recordings/bulkread.py'},
     ),
     (
+        "an sqlite3 file's messages from its B-tree pages",
+        'def open_pages / varints / class PageFile',
+        _defined('open_pages') | _defined('varints') | _defined('PageFile'),
+        {'hsehv_analysis/hsehv_analysis/recordings/sqlite_pages.py'},
+    ),
+    (
         'opening a rosbag2 bag',
         'class BagReader / FolderSqlite3',
         _defined('BagReader') | _defined('FolderSqlite3'),
