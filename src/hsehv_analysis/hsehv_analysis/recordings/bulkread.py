@@ -298,15 +298,18 @@ def _sqlite3_file(
         yield from _sqlite3_blocks(storage, asked, acc, sound)
         return
     ids = np.asarray(sorted({x.id for x in asked}), dtype=np.int64)
-    for cells in pages.groups():
-        pick = np.isin(cells.topic, ids)
-        if not pick.any():
-            continue
-        chosen = cells.topic[pick]
-        is_acc = np.isin(chosen, acc) if acc.size != ids.size else np.ones(chosen.size, dtype=bool)
-        block = sound.block(cells.buf, cells.start[pick], cells.size[pick], cells.timestamp[pick], is_acc)
-        if block.starts.size:
-            yield block
+    try:
+        for cells in pages.groups():
+            pick = np.isin(cells.topic, ids)
+            if not pick.any():
+                continue
+            chosen = cells.topic[pick]
+            is_acc = np.isin(chosen, acc) if acc.size != ids.size else np.ones(chosen.size, dtype=bool)
+            block = sound.block(cells.buf, cells.start[pick], cells.size[pick], cells.timestamp[pick], is_acc)
+            if block.starts.size:
+                yield block
+    finally:
+        pages.close()
     if pages.resume is not None:
         yield from _sqlite3_blocks(storage, asked, acc, sound, after=pages.resume)
 

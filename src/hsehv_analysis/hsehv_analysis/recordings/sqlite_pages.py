@@ -33,8 +33,9 @@ IntArray = npt.NDArray[np.int64]
 U8Array = npt.NDArray[np.uint8]
 
 MAGIC = b'SQLite format 3\x00'
-GROUP_PAGES = 2048
-"""Leaf pages read and parsed at once [1] (8 MB at rosbag2's 4 KB pages)."""
+GROUP_PAGES = 1024
+"""Leaf pages read and parsed at once [1] (4 MB at rosbag2's 4 KB pages; twice that adds 20 MB of peak RSS
+for an hour's bag and no speed)."""
 _PAD = 16
 """Zero bytes after every buffer, so that fixed-width reads near its end stay inside it."""
 _TABLE_LEAF, _TABLE_INTERIOR, _INDEX_LEAF, _INDEX_INTERIOR = 13, 5, 10, 2
