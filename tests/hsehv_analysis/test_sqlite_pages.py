@@ -259,9 +259,9 @@ def test_rows_of_one_layout_are_copied_whole_not_parsed_one_by_one(
     parsed: list[int] = []
     real = sqlite_pages._parse
 
-    def spy(pf: Any, buf: Any, cell: Any) -> Any:
+    def spy(pf: Any, buf: Any, cell: Any, end: Any) -> Any:
         parsed.append(int(cell.size))
-        return real(pf, buf, cell)
+        return real(pf, buf, cell, end)
 
     monkeypatch.setattr(sqlite_pages, '_parse', spy)
     plain = _write(tmp_path / 'plain', 'sqlite3', _imu_rows())
@@ -273,3 +273,17 @@ def test_rows_of_one_layout_are_copied_whole_not_parsed_one_by_one(
     assert rows == _rows_from_sqlite(_db3(mixed))
     sound = sum(1 for t, _, _ in rows if t == 2)
     assert sound > 0 and sound <= sum(parsed) <= sound + 127
+
+
+def test_a_cell_pointer_outside_its_page_is_a_clear_error(tmp_path: Path) -> None:
+    bag = _write(tmp_path / 'ptr', 'sqlite3', _imu_rows(trips=1))
+    db = _db3(bag)
+    mp = open_pages(db, _connect(db))
+    assert mp is not None
+    page = int(mp.leaves[3])
+    mp.close()
+    with db.open('r+b') as f:
+        f.seek((page - 1) * 4096 + 8)  # the first cell pointer
+        f.write((5000).to_bytes(2, 'big'))
+    with pytest.raises(PageError, match='a cell pointer outside its page'):
+        _rows_from_pages(db)

@@ -7,13 +7,14 @@ whole analysis. This module reads the same file as the same bytes: the ``message
 pages in key (rowid) order, every cell of a group of pages parsed at once with numpy, following the
 file format (https://www.sqlite.org/fileformat2.html).
 
-Rowid order is the query's order when, and only when, the ``timestamp_idx`` index that the query
-scans lists the rows in rowid order (timestamps never decrease along the rowids, ties in rowid
-order: the index's own order). :func:`open_pages` checks that on the index's pages before any
-message is read, and checks that the query does scan that index. Anything it does not expect (a
-page size, a schema, an index or a query plan not rosbag2's, an index cell too long for its page,
-rows out of order) gives None: the caller then runs rosbags' query. A malformed page met while
-reading raises :class:`PageError`.
+Rowid order is the query's order as long as timestamps never decrease along the rowids (ties are in
+rowid order in the ``timestamp_idx`` index that the query scans). :class:`MessagePages` hands out a
+group of rows only once the index has confirmed that no row outside those read so far lies below
+the group's highest timestamp; at the first group that fails, it stops, and the caller runs
+rosbags' query from the last row handed out. :func:`open_pages` returns None for a file not laid
+out as rosbag2 lays it out (the table's columns, the index, the query's plan, the page format):
+the caller then runs rosbags' query from the start. A malformed page met while reading raises
+:class:`PageError`.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ GROUP_PAGES = 1024
 for an hour's bag and no speed)."""
 _PAD = 16
 """Zero bytes after every buffer, so that fixed-width reads near its end stay inside it."""
-_TABLE_LEAF, _TABLE_INTERIOR, _INDEX_LEAF, _INDEX_INTERIOR = 13, 5, 10, 2
+_TABLE_LEAF, _TABLE_INTERIOR = 13, 5
 _INT_SIZE = np.array([0, 1, 2, 3, 4, 6, 8, 8, 0, 0], dtype=np.int64)
 """Body size of the integer serial types 0-9 [byte] (7, a float, is refused where it is met)."""
 _COLUMNS = [
@@ -84,8 +85,8 @@ def varints(buf: U8Array, pos: IntArray) -> tuple[IntArray, IntArray]:
     short = b < 0x80
     if short.all():  # one byte each: the usual case for counts and serial types
         return b, np.ones(pos.size, dtype=np.int64)
-    b1 = buf[pos + 1].astype(np.int64)
-    b2 = buf[pos + 2].astype(np.int64)
+    b1 = buf[np.minimum(pos + 1, buf.size - 1)].astype(np.int64)
+    b2 = buf[np.minimum(pos + 2, buf.size - 1)].astype(np.int64)
     two = ~short & (b1 < 0x80)
     three = ~short & ~two & (b2 < 0x80)
     if np.all(short | two | three):  # up to three bytes: sizes, rowids below 2 million
@@ -190,25 +191,28 @@ class PageFile:
         return 100 if number == 1 else 0
 
 
-def _cell_offsets(buf: U8Array, heads: IntArray, bases: IntArray, width: int) -> tuple[IntArray, IntArray]:
+def _cell_offsets(
+    buf: U8Array, heads: IntArray, bases: IntArray, width: int, page_size: int
+) -> tuple[IntArray, IntArray]:
     """(page index, absolute offset in ``buf``) of every cell of the pages whose headers are at ``heads``."""
     ncell = _be(buf, heads + 3, 2)
     page = np.repeat(np.arange(heads.size), ncell)
     first = np.cumsum(ncell) - ncell
     k = np.arange(page.size) - first[page]
     ptr = _be(buf, heads[page] + width + 2 * k, 2)
+    if np.any((ptr < (heads - bases)[page] + width + 2 * ncell[page]) | (ptr >= page_size)):
+        raise PageError('a cell pointer outside its page')
     return page, bases[page] + ptr
 
 
-def _interior(pf: PageFile, number: int, kind: int) -> tuple[list[int], U8Array, IntArray]:
-    """Children (in order, the right-most last) of an interior page of ``kind``, its buffer, cell offsets."""
+def _interior(pf: PageFile, number: int, kind: int) -> list[int]:
+    """The children (in order, the right-most last) of an interior page of ``kind``."""
     buf = pf.page(number)
     head = pf.header_at(number)
     if buf[head] != kind:
         raise PageError(f'page {number}: type {buf[head]}, expected {kind}')
-    _, cells = _cell_offsets(buf, np.array([head]), np.array([0]), 12)
-    children = _be(buf, cells, 4).tolist() + [int(_be(buf, np.array([head + 8]), 4)[0])]
-    return children, buf, cells
+    _, cells = _cell_offsets(buf, np.array([head]), np.array([0]), 12, pf.page_size)
+    return _be(buf, cells, 4).tolist() + [int(_be(buf, np.array([head + 8]), 4)[0])]
 
 
 def _kind(pf: PageFile, number: int) -> int:
@@ -222,7 +226,7 @@ def _table_leaves(pf: PageFile, root: int) -> IntArray:
     for _ in range(32):
         if _kind(pf, level[0]) == _TABLE_LEAF:
             return np.asarray(level, dtype=np.int64)
-        level = [c for number in level for c in _interior(pf, number, _TABLE_INTERIOR)[0]]
+        level = [c for number in level for c in _interior(pf, number, _TABLE_INTERIOR)]
     raise PageError('the table B-tree is too deep (a cycle)')
 
 
@@ -237,13 +241,14 @@ def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
     heads = bases + np.where(numbers == 1, 100, 0)
     if not np.all(buf[heads] == _TABLE_LEAF):
         raise PageError('a table leaf changed type')
-    _, cell = _cell_offsets(buf, heads, bases, 8)
+    page, cell = _cell_offsets(buf, heads, bases, 8, pf.page_size)
+    end = bases[page] + pf.usable  # where each cell's page ends
     # the layout of the group's last row: rowids only grow, and with them the length of their varint
     lay = _layout(buf, int(cell[-1]), pf.usable) if cell.size else None
     if lay is None:
-        out = _parse(pf, buf, cell)
+        out = _parse(pf, buf, cell, end)
     else:
-        out = _rows_like(pf, buf, cell, lay)
+        out = _rows_like(pf, buf, cell, end, lay)
     if np.any(np.diff(out.rowid) <= 0):
         raise PageError('rowids out of order in the table')
     return out
@@ -329,10 +334,11 @@ def _words(rows: U8Array, n: int, width: int, offset: int) -> npt.NDArray[np.uin
     return np.ndarray((n,), dtype='>u8', buffer=rows, offset=offset, strides=(width,)).astype(np.uint64)
 
 
-def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, lay: _Layout) -> Cells:
-    """The rows of ``cell``: those of layout ``lay`` copied whole, the others parsed one by one."""
+def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _Layout) -> Cells:
+    """The rows of ``cell`` (pages ending at ``end``): those of layout ``lay`` copied whole, the others
+    parsed one by one."""
     w, n = lay.width, cell.size
-    inside = cell + w <= buf.size - _PAD
+    inside = cell + w <= end
     cells_as_rows = np.ndarray((buf.size - w + 1,), dtype=np.dtype((np.void, w)), buffer=buf, strides=(1,))
     flat = cells_as_rows[np.where(inside, cell, 0)].view(np.uint8)  # n rows of w bytes, one after another
     # the bytes every row of the layout shares: payload size, the high bits of the rowid varint, header
@@ -359,14 +365,15 @@ def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, lay: _Layout) -> Cell
     # rows of another layout (another message type or size, an overflowing one): parsed on their own,
     # their data after the copied rows
     other = np.flatnonzero(~like)
-    rest = _parse(pf, buf, cell[other])
+    rest = _parse(pf, buf, cell[other], end[other])
     rowid[other], topic[other], stamp[other] = rest.rowid, rest.topic, rest.timestamp
     start[other], size[other] = rest.start + n * w, rest.size
     return Cells(np.concatenate([flat[: n * w], rest.buf]), rowid, topic, stamp, start, size)
 
 
-def _parse(pf: PageFile, buf: U8Array, cell: IntArray) -> Cells:
-    """The rows whose cells start at ``cell`` in ``buf``, each parsed as the file format says."""
+def _parse(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray) -> Cells:
+    """The rows whose cells start at ``cell`` in ``buf`` (pages ending at ``end``), each parsed as the file
+    format says."""
     psize, l1 = varints(buf, cell)
     rowid, l2 = varints(buf, cell + l1)
     rec = cell + l1 + l2
@@ -392,7 +399,10 @@ def _parse(pf: PageFile, buf: U8Array, cell: IntArray) -> Cells:
     topic = _ints(buf, body, t_topic)
     stamp = _ints(buf, body + s_topic, t_time)
     start = body + s_topic + s_time
-    over = np.flatnonzero(psize > pf.usable - 35)
+    local = psize <= pf.usable - 35
+    if np.any(local & (start + size > end)):
+        raise PageError('a messages row that runs past its page')
+    over = np.flatnonzero(~local)
     if over.size:
         buf, start = _overflow(pf, buf, cell + l1 + l2, psize, start, size, over)
     return Cells(buf, rowid, topic, stamp, start, size)
