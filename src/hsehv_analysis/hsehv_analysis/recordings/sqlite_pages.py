@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from hsehv_analysis.recordings.cdr import gather
+from hsehv_analysis.recordings.cdr import Fields
 
 IntArray = npt.NDArray[np.int64]
 U8Array = npt.NDArray[np.uint8]
@@ -110,25 +110,28 @@ def varints(buf: U8Array, pos: IntArray) -> tuple[IntArray, IntArray]:
     return value, length
 
 
-def _ints(buf: U8Array, pos: IntArray, stype: IntArray) -> IntArray:
-    """Record integers of serial types ``stype`` (1-6, 8, 9) at ``pos``: big-endian two's complement."""
-    size = _INT_SIZE[stype]
-    if size.size and np.all(stype == stype[0]) and int(size[0]) == 1:  # one byte each (a topic id)
-        return buf[pos].view(np.int8).astype(np.int64)
-    raw = gather(buf, pos, 8, '>u8').astype(np.uint64)
+def _ints(buf: U8Array, pos: IntArray, stype: IntArray | int) -> IntArray:
+    """Record integers of serial types ``stype`` (1-6, 8, 9; one for all or one each) at ``pos``:
+    big-endian two's complement, each read over its own width only."""
     out = np.zeros(pos.size, dtype=np.int64)
-    widths = [int(size[0])] if size.size and np.all(size == size[0]) else np.unique(size).tolist()
-    for width in widths:
-        if width == 0:
-            continue
-        at = size == width
-        val = raw[at] >> np.uint64(64 - 8 * width)
-        if width == 8:
-            out[at] = val.view(np.int64)
-        else:
-            signed = val.astype(np.int64)
-            out[at] = np.where(signed >= 1 << (8 * width - 1), signed - (1 << (8 * width)), signed)
-    out[stype == 9] = 1
+    if pos.size == 0:
+        return out
+    kinds = np.broadcast_to(np.asarray(stype, dtype=np.int64), pos.shape)
+    first = int(kinds[0])
+    one = bool(np.all(kinds == first))
+    for kind in [first] if one else np.unique(kinds).tolist():
+        at = slice(None) if one else kinds == kind
+        where = pos if one else pos[at]
+        width = int(_INT_SIZE[kind])
+        if kind in (8, 9):
+            out[at] = kind - 8
+        elif width in (1, 2, 4, 8):
+            out[at] = Fields(buf, where).get(0, width, f'>i{width}').astype(np.int64)
+        else:  # 3 or 6 bytes
+            val = np.zeros(where.size, dtype=np.int64)
+            for k in range(width):
+                val = (val << 8) | buf[where + k]
+            out[at] = np.where(val >= 1 << (8 * width - 1), val - (1 << (8 * width)), val)
     return out
 
 
@@ -314,21 +317,6 @@ def _layout(buf: U8Array, cell: int, usable: int) -> _Layout | None:
     )
 
 
-def _column_int(rows: U8Array, offset: int, stype: int) -> IntArray:
-    """The record integer of serial type ``stype`` at ``offset`` of every row of ``rows`` (n, width)."""
-    width = int(_INT_SIZE[stype])
-    n = rows.shape[0]
-    if stype in (8, 9):
-        return np.full(n, stype - 8, dtype=np.int64)
-    if width in (1, 2, 4, 8):
-        view = np.ndarray((n,), dtype=f'>i{width}', buffer=rows, offset=offset, strides=(rows.shape[1],))
-        return view.astype(np.int64)
-    val = np.zeros(n, dtype=np.int64)
-    for k in range(width):
-        val = (val << 8) | rows[:, offset + k]
-    return np.where(val >= 1 << (8 * width - 1), val - (1 << (8 * width)), val)
-
-
 def _words(rows: U8Array, n: int, width: int, offset: int) -> npt.NDArray[np.uint64]:
     """The 8 bytes at ``offset`` of each of ``n`` rows of ``width`` bytes, as big-endian integers."""
     return np.ndarray((n,), dtype='>u8', buffer=rows, offset=offset, strides=(width,)).astype(np.uint64)
@@ -354,11 +342,11 @@ def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _
     r0 = len(lay.psize)
     rowid = np.zeros(n, dtype=np.int64)
     for k in range(lay.rowid_len):
-        rowid = (rowid << 7) | (flat[r0 + k : n * w : w] & 0x7F)
-    rows = flat[: n * w].reshape(n, w)
-    topic = _column_int(rows, lay.topic[1], lay.topic[0])
-    stamp = _column_int(rows, lay.stamp[1], lay.stamp[0])
-    start = np.arange(n, dtype=np.int64) * w + lay.data[0]
+        rowid = (rowid << 7) | (flat[r0 + k :: w] & 0x7F)
+    first = np.arange(n, dtype=np.int64) * w  # each row's first byte
+    topic = _ints(flat, first + lay.topic[1], lay.topic[0])
+    stamp = _ints(flat, first + lay.stamp[1], lay.stamp[0])
+    start = first + lay.data[0]
     size = np.full(n, lay.data[1], dtype=np.int64)
     if like.all():
         return Cells(flat, rowid, topic, stamp, start, size)
@@ -368,7 +356,7 @@ def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _
     rest = _parse(pf, buf, cell[other], end[other])
     rowid[other], topic[other], stamp[other] = rest.rowid, rest.topic, rest.timestamp
     start[other], size[other] = rest.start + n * w, rest.size
-    return Cells(np.concatenate([flat[: n * w], rest.buf]), rowid, topic, stamp, start, size)
+    return Cells(np.concatenate([flat, rest.buf]), rowid, topic, stamp, start, size)
 
 
 def _parse(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray) -> Cells:
