@@ -31,6 +31,12 @@ def nearest_rank(values: npt.ArrayLike, percent: float = 95.0) -> float:
     return float(arr[rank - 1])
 
 
+def _starts(data: FloatArray) -> npt.NDArray[np.int64]:
+    """The first sample of every half-cycle: 0 and every sign change (zero counts as positive)."""
+    sign = data >= 0
+    return np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
+
+
 def half_cycle_peaks(data: FloatArray, hysteresis: float = 0.0) -> tuple[FloatArray, npt.NDArray[np.int64]]:
     """Split at sign changes; return each half-cycle's max |a| and its sample index.
 
@@ -40,7 +46,7 @@ def half_cycle_peaks(data: FloatArray, hysteresis: float = 0.0) -> tuple[FloatAr
     if data.size == 0:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     sign = data >= 0
-    starts = np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
+    starts = _starts(data)
     mag = np.abs(data)
     peaks = np.maximum.reduceat(mag, starts)
     ends = np.concatenate([starts[1:], [data.size]])
@@ -85,8 +91,7 @@ class HalfCycles:
         self.shared = hysteresis <= 0 and bool(np.all(np.isfinite(self.data)))
         if self.shared:
             self.peaks, self.where = half_cycle_peaks(self.data)
-            sign = self.data >= 0
-            self.starts = np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
+            self.starts = _starts(self.data)
 
     def window(self, i1: int, i2: int, fs: float) -> PeakToPeak:
         """:func:`peak_to_peak` of ``data[i1 : i2 + 1]``."""
@@ -94,9 +99,8 @@ class HalfCycles:
             return peak_to_peak(self.data[i1 : i2 + 1], fs, hysteresis=self.hysteresis)
         # inner half-cycles k: starts[k] > i1 and starts[k + 1] <= i2 (a sign change inside the window)
         lo = int(np.searchsorted(self.starts, i1, side='right'))
-        hi = (
-            int(np.searchsorted(self.starts, i2, side='right')) - 1
-        )  # last start <= i2 ends the last inner one
+        # the last start <= i2 ends the last inner half-cycle
+        hi = int(np.searchsorted(self.starts, i2, side='right')) - 1
         peaks, where = self.peaks[lo:hi], self.where[lo:hi] - i1
         return _from_peaks(peaks, where, fs)
 

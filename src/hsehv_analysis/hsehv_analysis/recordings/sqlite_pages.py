@@ -317,11 +317,6 @@ def _layout(buf: U8Array, cell: int, usable: int) -> _Layout | None:
     )
 
 
-def _words(rows: U8Array, n: int, width: int, offset: int) -> npt.NDArray[np.uint64]:
-    """The 8 bytes at ``offset`` of each of ``n`` rows of ``width`` bytes, as big-endian integers."""
-    return np.ndarray((n,), dtype='>u8', buffer=rows, offset=offset, strides=(width,)).astype(np.uint64)
-
-
 def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _Layout) -> Cells:
     """The rows of ``cell`` (pages ending at ``end``): those of layout ``lay`` copied whole, the others
     parsed one by one."""
@@ -332,18 +327,19 @@ def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _
     # the bytes every row of the layout shares: payload size, the high bits of the rowid varint, header
     head = lay.psize + bytes([0x80] * (lay.rowid_len - 1) + [0]) + lay.header
     mask = b'\xff' * len(lay.psize) + b'\x80' * lay.rowid_len + b'\xff' * len(lay.header)
+    first = np.arange(n, dtype=np.int64) * w  # each row's first byte
+    rows = Fields(flat, first)
     like = inside.copy()
     for at in range(0, len(head), 8):
         part, keep = head[at : at + 8], mask[at : at + 8]
         pad = 8 - len(part)
         want = int.from_bytes(part + bytes(pad), 'big')
         bits = int.from_bytes(keep + bytes(pad), 'big')
-        like &= (_words(flat, n, w, at) & np.uint64(bits)) == np.uint64(want)
+        like &= (rows.get(at, 8, '>u8').astype(np.uint64) & np.uint64(bits)) == np.uint64(want)
     r0 = len(lay.psize)
     rowid = np.zeros(n, dtype=np.int64)
     for k in range(lay.rowid_len):
         rowid = (rowid << 7) | (flat[r0 + k :: w] & 0x7F)
-    first = np.arange(n, dtype=np.int64) * w  # each row's first byte
     topic = _ints(flat, first + lay.topic[1], lay.topic[0])
     stamp = _ints(flat, first + lay.stamp[1], lay.stamp[0])
     start = first + lay.data[0]
