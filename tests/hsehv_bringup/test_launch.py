@@ -177,15 +177,13 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     """``controller:=lqr`` as the launch file starts it: the whole trip rides the active guide, every
     sample answered, the analyser reports the run without an active-guide warning, and the recorder
     keeps the guide topics."""
-    from hsehv_msgs.msg import CarState, RideQuality
+    from hsehv_msgs.msg import RideQuality
+    from rosbags.highlevel import AnyReader
 
     from hsehv_bringup.graph import Graph
-    from hsehv_ros.qos import STREAM_QOS
 
     results: list = []
-    states: list = []
     rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
-    rclpy_node.create_subscription(CarState, '/car/state', states.append, STREAM_QOS)
     args = {
         'time_scale': '20',
         'travel': '10',
@@ -206,13 +204,17 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     rq = results[0]
     assert rq.distance == pytest.approx(10.0, rel=0.02)
     assert not [w for w in rq.warnings if 'active guide' in w], rq.warnings
+    assert left == [], left
+    # The car's states as the recorder kept them: rail_profile waits for the recorder's and the
+    # analyser's subscriptions, not for this test's, whose first blocks may go before it is matched.
+    with AnyReader([tmp_path / 'bag']) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+        states = [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages([c for c in reader.connections if c.topic == '/car/state'])
+        ]
     blocks = [s for s in states if len(s.trip_time)]
     assert blocks and all(s.active for s in blocks)
     assert sum(s.force_missing for s in blocks) == 0
-    assert left == [], left
-    from rosbags.highlevel import AnyReader
-
-    with AnyReader([tmp_path / 'bag']) as reader:
-        topics = {c.topic: c.msgcount for c in reader.connections}
     n = sum(len(s.trip_time) for s in blocks)
     assert topics['/guide/sensors'] == topics['/guide/force'] == n
