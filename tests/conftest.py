@@ -95,7 +95,13 @@ def _spun_node(ros_domain: int):
     node = rclpy.create_node(f'hsehv_test_{os.getpid()}_{next(_NODE_COUNT)}', context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin, daemon=True)
     thread.start()
 
     def spin_until(predicate, timeout: float) -> bool:
@@ -110,8 +116,11 @@ def _spun_node(ros_domain: int):
     try:
         yield node
     finally:
+        # The spin thread ends by itself before the executor goes: an executor shut down from this
+        # thread while the other waits in it wakes it on a destroyed guard condition (InvalidHandle).
+        stop.set()
+        thread.join(5.0)
         executor.shutdown()
-        thread.join(5.0)  # the spin thread ends before the node goes: no callback on a destroyed handle
         node.destroy_node()
         rclpy.shutdown(context=context)
 
