@@ -250,23 +250,37 @@ def test_varints_of_every_length() -> None:
     assert lengths.tolist() == [9 if v >= 2**56 else max(1, (v.bit_length() + 6) // 7) for v in values]
 
 
-def test_rows_of_one_layout_are_copied_whole_not_parsed_one_by_one(
+def test_rows_of_one_layout_are_read_at_fixed_offsets_not_parsed_one_by_one(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
-    """The fast case stays the fast case: an Imu file's rows are copied as rows of one layout; only
-    rows of another layout are parsed on their own: the sound messages, and the first 127 rows (a
-    rowid below 128 is a one-byte varint, the rest of the first group's are two bytes)."""
+    """The fast case stays the fast case: an Imu file's rows are read at the fixed offsets of their
+    layout, through one view of the group's full pages; only rows of another layout are parsed on
+    their own: the sound messages, and the first 127 rows (a rowid below 128 is a one-byte varint, the
+    rest of the first group's are two bytes)."""
+    from hsehv_analysis.recordings.cdr import Fields
+
     parsed: list[int] = []
-    real = sqlite_pages._parse
+    real, real_grid = sqlite_pages._parse, Fields._from_grid
+    viewed: list[int] = []
 
     def spy(pf: Any, buf: Any, cell: Any, end: Any) -> Any:
         parsed.append(int(cell.size))
         return real(pf, buf, cell, end)
 
+    def grid_spy(self: Any, *args: Any) -> Any:
+        found = real_grid(self, *args)
+        viewed.append(0 if found is None else found.size)
+        return found
+
     monkeypatch.setattr(sqlite_pages, '_parse', spy)
+    monkeypatch.setattr(Fields, '_from_grid', grid_spy)
     plain = _write(tmp_path / 'plain', 'sqlite3', _imu_rows())
     rows, _ = _rows_from_pages(_db3(plain))
     assert rows == _rows_from_sqlite(_db3(plain)) and sum(parsed) == 127
+    parsed.clear()
+    rows, _ = _rows_from_pages(_db3(plain), pages=16)  # groups of full pages only, but the ends
+    assert rows == _rows_from_sqlite(_db3(plain)) and sum(parsed) == 127
+    assert viewed and max(viewed) > 0, 'the rows of full pages were not read through the page view'
     parsed.clear()
     mixed = _write(tmp_path / 'mixed', 'sqlite3', _imu_rows(sound_every=50), sound=True)
     rows, _ = _rows_from_pages(_db3(mixed))

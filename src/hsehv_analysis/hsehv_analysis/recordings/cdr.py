@@ -103,21 +103,41 @@ class Fields:
     """Read fixed-width values at ``pos + offset`` for many positions in a buffer (new arrays).
 
     Positions one stride apart (messages of one size, one after another: the usual case) are read
-    as strided views of the buffer. Any others (rows of an sqlite3 page, messages between others)
-    are taken from views of the buffer as ``dtype`` elements, one view per byte shift: a value at
-    byte p is element (p - q) / width of the view shifted by q = p mod width. The positions are
-    grouped by their residue once, for every field read.
+    as strided views of the buffer. Positions in equal runs one stride apart, each run starting a
+    whole number of "pages" after the first (the rows of full sqlite3 leaf pages of equal rows, one
+    stride below the other) are read as a two-dimensional view (pages, rows), of which the runs'
+    pages are taken. Any others (messages between others) are taken from views of the buffer as
+    ``dtype`` elements, one view per byte shift: a value at byte p is element (p - q) / width of the
+    view shifted by q = p mod width. The positions are grouped by their residue once, for every
+    field read.
     """
 
     def __init__(self, buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64]) -> None:
         """Positions ``pos`` [byte] in ``buf``."""
         self.buf, self.pos = buf, pos
         self.step = 0
+        self._grid: tuple[int, int, int, npt.NDArray[np.int64]] | None = None
         self._groups: tuple[npt.NDArray[np.intp], list[int], npt.NDArray[np.int64]] | None = None
         if pos.size > 1:
-            step = int(pos[1] - pos[0])
-            if step > 0 and np.all(np.diff(pos) == step):
+            d = np.diff(pos)
+            step = int(d[0])
+            if step > 0 and np.all(d == step):
                 self.step = step
+            elif step != 0 and pos.size >= 64:
+                self._grid = _grid(pos, d, step)
+
+    def _from_grid(self, offset: int, width: int, dtype: str) -> npt.NDArray | None:
+        """The values read through the (pages, rows) view, or None where it would leave the buffer."""
+        assert self._grid is not None
+        runs, step, page, rows = self._grid
+        first = int(self.pos[0]) + offset
+        lo = first + min(0, (runs - 1) * step)
+        hi = first + int(rows[-1]) * page + max(0, (runs - 1) * step) + width
+        if lo < 0 or hi > self.buf.size:
+            return None
+        span = int(rows[-1]) + 1
+        view = np.ndarray((span, runs), dtype=dtype, buffer=self.buf, offset=first, strides=(page, step))
+        return view[rows].reshape(-1)
 
     def _by_residue(self) -> tuple[npt.NDArray[np.intp], list[int], npt.NDArray[np.int64]]:
         """(the order grouping the positions by residue mod 8, the groups' bounds, the ordered positions)."""
@@ -134,6 +154,10 @@ class Fields:
         start = int(pos[0]) + offset if n else 0
         if n and self.step >= width and start >= 0 and int(pos[-1]) + offset + width <= buf.size:
             return np.ndarray((n,), dtype=dtype, buffer=buf, offset=start, strides=(self.step,)).copy()
+        if self._grid is not None and abs(self._grid[1]) >= width:
+            found = self._from_grid(offset, width, dtype)
+            if found is not None:
+                return found
         kind = np.dtype(dtype)
         if kind.itemsize != width or width not in (1, 2, 4, 8) or n < 64:
             rows = np.lib.stride_tricks.sliding_window_view(buf, width)  # rows of width bytes, one per byte
@@ -154,6 +178,26 @@ class Fields:
         out = np.empty(n, dtype=kind)
         out[order] = found
         return out
+
+
+def _grid(
+    pos: npt.NDArray[np.int64], d: npt.NDArray[np.int64], step: int
+) -> tuple[int, int, int, npt.NDArray[np.int64]] | None:
+    """(rows per run, stride in a run, page stride, each run's page counted from the first) when
+    ``pos`` (differences ``d``) are equal runs of positions one ``step`` apart whose starts lie whole
+    pages after the first, else None."""
+    breaks = np.flatnonzero(d != step)
+    runs = int(breaks[0]) + 1 if breaks.size else pos.size
+    if breaks.size == 0 or pos.size % runs or runs < 2:
+        return None
+    if breaks.size != pos.size // runs - 1 or np.any(breaks != np.arange(runs - 1, pos.size - 1, runs)):
+        return None
+    starts = pos[::runs] - pos[0]
+    gaps = np.diff(starts)
+    page = int(np.gcd.reduce(gaps))
+    if page <= 0 or np.any(gaps <= 0) or page < runs * abs(step):
+        return None
+    return runs, step, page, starts // page
 
 
 def gather(buf: npt.NDArray[np.uint8], pos: npt.NDArray[np.int64], width: int, dtype: str) -> npt.NDArray:
@@ -214,7 +258,8 @@ def decode_at(
     slow: list[int] = list(np.flatnonzero(flen < 0))
     keys = sizes * 4096 + flen
     fixed = np.flatnonzero(flen >= 0)
-    for key in np.unique(keys[fixed]):
+    lo, hi = (int(keys[fixed].min()), int(keys[fixed].max())) if fixed.size else (0, -1)
+    for key in [lo] if lo == hi else np.unique(keys[fixed]).tolist():
         sel = fixed[keys[fixed] == key]
         size, fl = int(key) // 4096, int(key) % 4096
         lay = layout(msgtype, fl, store=store, encoding=encoding)

@@ -127,7 +127,11 @@ def _ints(buf: U8Array, pos: IntArray, stype: IntArray | int) -> IntArray:
             out[at] = kind - 8
         elif width in (1, 2, 4, 8):
             out[at] = Fields(buf, where).get(0, width, f'>i{width}').astype(np.int64)
-        else:  # 3 or 6 bytes
+        elif int(where.min()) >= 8 - width:  # 3 or 6 bytes: the 8 ending with them, sign-extended
+            shift = np.uint64(64 - 8 * width)
+            wide = Fields(buf, where).get(width - 8, 8, '>u8').astype(np.uint64)
+            out[at] = (wide << shift).view(np.int64) >> shift.astype(np.int64)
+        else:
             val = np.zeros(where.size, dtype=np.int64)
             for k in range(width):
                 val = (val << 8) | buf[where + k]
@@ -199,10 +203,23 @@ def _cell_offsets(
 ) -> tuple[IntArray, IntArray]:
     """(page index, absolute offset in ``buf``) of every cell of the pages whose headers are at ``heads``."""
     ncell = _be(buf, heads + 3, 2)
-    page = np.repeat(np.arange(heads.size), ncell)
-    first = np.cumsum(ncell) - ncell
-    k = np.arange(page.size) - first[page]
-    ptr = _be(buf, heads[page] + width + 2 * k, 2)
+    if np.any(heads - bases + width + 2 * ncell > page_size):
+        raise PageError('a cell pointer array that runs past its page')
+    count = int(ncell[0]) if ncell.size else 0
+    rows = (heads - heads[0]) // page_size if heads.size else heads
+    if count and np.all(ncell == count) and np.all(heads == heads[0] + rows * page_size):
+        # pages of as many cells, their headers at one offset: the pointers through one view of them
+        pointers = np.ndarray(
+            (int(rows[-1]) + 1, count), dtype='>u2', buffer=buf, offset=int(heads[0]) + width,
+            strides=(page_size, 2),
+        )  # fmt: skip
+        ptr = pointers[rows].reshape(-1).astype(np.int64)
+        page = np.arange(ptr.size) // count
+    else:
+        page = np.repeat(np.arange(heads.size), ncell)
+        first = np.cumsum(ncell) - ncell
+        k = np.arange(page.size) - first[page]
+        ptr = _be(buf, heads[page] + width + 2 * k, 2)
     if np.any((ptr < (heads - bases)[page] + width + 2 * ncell[page]) | (ptr >= page_size)):
         raise PageError('a cell pointer outside its page')
     return page, bases[page] + ptr
@@ -225,11 +242,18 @@ def _kind(pf: PageFile, number: int) -> int:
 def _table_leaves(pf: PageFile, root: int) -> IntArray:
     """The leaf pages of a table B-tree in key order (level by level: SQLite's B-trees are balanced, and
     every leaf's type is checked when it is read)."""
-    level = [root]
+    level = np.array([root], dtype=np.int64)
     for _ in range(32):
-        if _kind(pf, level[0]) == _TABLE_LEAF:
-            return np.asarray(level, dtype=np.int64)
-        level = [c for number in level for c in _interior(pf, number, _TABLE_INTERIOR)]
+        if _kind(pf, int(level[0])) == _TABLE_LEAF:
+            return level
+        buf, bases = pf.read(level)  # the whole level at once
+        heads = bases + np.where(level == 1, 100, 0)
+        if not np.all(buf[heads] == _TABLE_INTERIOR):
+            raise PageError(f'a page of the table B-tree is not of type {_TABLE_INTERIOR}')
+        page, cells = _cell_offsets(buf, heads, bases, 12, pf.page_size)
+        # each page's children in order, then its right-most child
+        order = np.argsort(np.concatenate([page, np.arange(level.size)]), kind='stable')
+        level = np.concatenate([_be(buf, cells, 4), _be(buf, heads + 8, 4)])[order]
     raise PageError('the table B-tree is too deep (a cycle)')
 
 
@@ -237,8 +261,9 @@ def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
     """Every row of the table leaf pages ``numbers``.
 
     Rows laid out as the group's last (the same payload size, rowid length and record header: one
-    message type of one size, the usual case) are copied whole into one array of equal rows, whose
-    fields are then read at fixed offsets; every other row is parsed on its own (:func:`_parse`).
+    message type of one size, the usual case) are read at the layout's fixed offsets (those of full
+    pages through one view of the pages, :class:`Fields`); every other row is parsed on its own
+    (:func:`_parse`).
     """
     buf, bases = pf.read(numbers)
     heads = bases + np.where(numbers == 1, 100, 0)
@@ -277,7 +302,8 @@ class _Layout:
 
 
 def _layout(buf: U8Array, cell: int, usable: int) -> _Layout | None:
-    """The layout of the cell at ``cell``, or None if it is not one to copy whole (it overflows)."""
+    """The layout of the cell at ``cell``, or None if it is not one to read at fixed offsets (it
+    overflows)."""
     at = np.array([cell], dtype=np.int64)
     psize, l1 = (int(v[0]) for v in varints(buf, at))
     _, l2 = (int(v[0]) for v in varints(buf, at + l1))
@@ -318,41 +344,40 @@ def _layout(buf: U8Array, cell: int, usable: int) -> _Layout | None:
 
 
 def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _Layout) -> Cells:
-    """The rows of ``cell`` (pages ending at ``end``): those of layout ``lay`` copied whole, the others
-    parsed one by one."""
+    """The rows of ``cell`` (pages ending at ``end``): those of layout ``lay`` read at its fixed offsets
+    (in full pages of equal rows, through one view of the pages: :class:`Fields`), the others parsed
+    one by one."""
     w, n = lay.width, cell.size
     inside = cell + w <= end
-    cells_as_rows = np.ndarray((buf.size - w + 1,), dtype=np.dtype((np.void, w)), buffer=buf, strides=(1,))
-    flat = cells_as_rows[np.where(inside, cell, 0)].view(np.uint8)  # n rows of w bytes, one after another
+    at = np.where(inside, cell, 0)
+    rows = Fields(buf, at)
     # the bytes every row of the layout shares: payload size, the high bits of the rowid varint, header
     head = lay.psize + bytes([0x80] * (lay.rowid_len - 1) + [0]) + lay.header
     mask = b'\xff' * len(lay.psize) + b'\x80' * lay.rowid_len + b'\xff' * len(lay.header)
-    first = np.arange(n, dtype=np.int64) * w  # each row's first byte
-    rows = Fields(flat, first)
     like = inside.copy()
-    for at in range(0, len(head), 8):
-        part, keep = head[at : at + 8], mask[at : at + 8]
+    for k in range(0, len(head), 8):
+        part, keep = head[k : k + 8], mask[k : k + 8]
         pad = 8 - len(part)
         want = int.from_bytes(part + bytes(pad), 'big')
         bits = int.from_bytes(keep + bytes(pad), 'big')
-        like &= (rows.get(at, 8, '>u8').astype(np.uint64) & np.uint64(bits)) == np.uint64(want)
+        like &= (rows.get(k, 8, '>u8').astype(np.uint64) & np.uint64(bits)) == np.uint64(want)
     r0 = len(lay.psize)
     rowid = np.zeros(n, dtype=np.int64)
     for k in range(lay.rowid_len):
-        rowid = (rowid << 7) | (flat[r0 + k :: w] & 0x7F)
-    topic = _ints(flat, first + lay.topic[1], lay.topic[0])
-    stamp = _ints(flat, first + lay.stamp[1], lay.stamp[0])
-    start = first + lay.data[0]
+        rowid = (rowid << 7) | (rows.get(r0 + k, 1, 'u1') & 0x7F)
+    topic = _ints(buf, at + lay.topic[1], lay.topic[0])
+    stamp = _ints(buf, at + lay.stamp[1], lay.stamp[0])
+    start = at + lay.data[0]
     size = np.full(n, lay.data[1], dtype=np.int64)
     if like.all():
-        return Cells(flat, rowid, topic, stamp, start, size)
-    # rows of another layout (another message type or size, an overflowing one): parsed on their own,
-    # their data after the copied rows
+        return Cells(buf, rowid, topic, stamp, start, size)
+    # rows of another layout (another message type or size, an overflowing one): parsed on their own
+    # (the data of rows that overflow reassembled after the pages)
     other = np.flatnonzero(~like)
     rest = _parse(pf, buf, cell[other], end[other])
     rowid[other], topic[other], stamp[other] = rest.rowid, rest.topic, rest.timestamp
-    start[other], size[other] = rest.start + n * w, rest.size
-    return Cells(np.concatenate([flat, rest.buf]), rowid, topic, stamp, start, size)
+    start[other], size[other] = rest.start, rest.size
+    return Cells(rest.buf, rowid, topic, stamp, start, size)
 
 
 def _parse(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray) -> Cells:
