@@ -198,9 +198,17 @@ class Losses:
         return text
 
 
+def _distinct(times: npt.ArrayLike) -> FloatArray:
+    """The distinct values of ``times``, sorted (as np.unique; without sorting times that increase)."""
+    t = np.asarray(times, dtype=np.float64)
+    if t.size > 1 and bool(np.all(t[1:] > t[:-1])):
+        return t
+    return np.unique(t)
+
+
 def count_losses(times: npt.ArrayLike, fs: float) -> Losses:
     """Count the samples missing from ``times`` [s] at nominal rate ``fs`` [Hz] (see MAX_GAP_S)."""
-    t = np.unique(np.asarray(times, dtype=np.float64))
+    t = _distinct(times)
     t = t[np.isfinite(t)]
     if t.size == 0 or not fs > 0:
         return Losses(0, 0, 0, 0.0)
@@ -281,7 +289,10 @@ def _clipping(data: FloatArray, name: str, fs: float, warnings: list[str]) -> No
     for level in (data.max(), data.min()):
         if level == 0:
             continue
-        at = np.concatenate([[False], data == level, [False]])
+        same = data == level
+        if np.count_nonzero(same) < CLIP_RUN:  # too few samples at the level for a run of CLIP_RUN
+            continue
+        at = np.concatenate([[False], same, [False]])
         edges = np.flatnonzero(at[1:] != at[:-1])
         runs = edges[1::2] - edges[::2]
         runs = runs[runs < CLIP_PLATEAU_S * fs]
@@ -376,7 +387,7 @@ def analyse_segment(seg: Segment, options: AnalysisOptions | None = None) -> Run
     losses = count_losses(seg.recording.times, seg.recording.sample_rate)
     if losses.missing or losses.gaps:
         warnings.append(losses.describe())
-    duplicated = len(seg.recording) - int(np.unique(seg.recording.times).size)
+    duplicated = len(seg.recording) - int(_distinct(seg.recording.times).size)
     rec = prepare(seg.recording, warnings)
     fs = rec.sample_rate
     bx, by, bz = seg.baseline

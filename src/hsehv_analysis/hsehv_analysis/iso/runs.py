@@ -310,45 +310,57 @@ class RunSegmenter:
         n = cols[0].size
         if n == 0:
             return
-        xyz = np.vstack(
-            [_ffill(c, self._tail[k, -1] if self._tail.shape[1] else None) for k, c in enumerate(cols[1:4])]
-        )
-        ext = np.hstack([self._tail, xyz])
         m = self._tail.shape[1]
+        ext = np.empty((3, m + n))
+        ext[:, :m] = self._tail
+        for k, c in enumerate(cols[1:4]):
+            ext[k, m:] = _ffill(c, self._tail[k, -1] if m else None)
         base = self._abs  # absolute index (since the last reset) of the first sample of this chunk
         # trailing moving average of z over w samples (shorter after a reset)
         zc = ext[2]
         ref = float(zc[0])
-        cz = np.concatenate([[0.0], np.cumsum(zc - ref)])
-        hi = np.arange(m + 1, m + n + 1)
-        lo = np.maximum(hi - self._w, 0)
-        smooth = (cz[hi] - cz[lo]) / (hi - lo) + ref
+        dz = zc - ref
+        size = zc.size + 1
+        cz = _cumsum0(dz)
+        w, win = self._w, self._win
+        if m + 1 >= w:  # every average over w samples: slices of the sums (the usual case)
+            smooth = (cz[m + 1 :] - cz[m + 1 - w : size - w]) / float(w) + ref
+        else:
+            hi = np.arange(m + 1, m + n + 1)
+            lo = np.maximum(hi - w, 0)
+            smooth = (cz[hi] - cz[lo]) / (hi - lo) + ref
         # still windows of win samples ending at each sample
-        win = self._win
+        c2 = _cumsum0(dz**2)
+        c1 = _cumsum0(np.arange(zc.size, dtype=np.float64) * dz)
+        hi = np.arange(m + 1, m + n + 1)
         lo = hi - win
-        valid = lo >= 0
-        lo = np.maximum(lo, 0)
-        j = np.arange(zc.size, dtype=np.float64)
-        c2 = np.concatenate([[0.0], np.cumsum((zc - ref) ** 2)])
-        c1 = np.concatenate([[0.0], np.cumsum(j * (zc - ref))])
-        s0 = cz[hi] - cz[lo]
+        if m + 1 >= win:  # every window whole: slices (the usual case)
+            valid: npt.NDArray[np.bool_] | bool = True
+            top, low = slice(m + 1, None), slice(m + 1 - win, size - win)
+        else:
+            valid = lo >= 0
+            lo = np.maximum(lo, 0)
+            top, low = hi, lo  # type: ignore[assignment]
+        s0 = cz[top] - cz[low]
         mean = s0 / win
-        var = (c2[hi] - c2[lo]) / win - mean * mean
+        var = (c2[top] - c2[low]) / win - mean * mean
         jbar = (lo + hi - 1) / 2.0
-        slope = ((c1[hi] - c1[lo]) - jbar * s0) / (win * (win * win - 1) / 12.0)
+        slope = ((c1[top] - c1[low]) - jbar * s0) / (win * (win * win - 1) / 12.0)
         limit = self.options.rest_std
-        still = valid & (var <= limit * limit) & (np.abs(slope * (win - 1)) <= limit)
+        still = (var <= limit * limit) & (np.abs(slope * (win - 1)) <= limit)
+        if valid is not True:
+            still &= valid
         means = np.empty((3, n))
         means[2] = mean + ref
         for k in (0, 1):
-            ck = np.concatenate([[0.0], np.cumsum(ext[k])])
-            means[k] = (ck[hi] - ck[lo]) / win
+            ck = _cumsum0(ext[k])
+            means[k] = (ck[top] - ck[low]) / win
         # consecutive still flags ending at each sample, carried over chunks
         idx = np.arange(n)
         last_off = np.maximum.accumulate(np.where(~still, idx, -1))
         runlen = np.where(last_off < 0, self._still_run + idx + 1, idx - last_off)
         runlen[~still] = 0
-        ctx = _Chunk(cols, xyz[2], smooth, still, runlen, means, base)
+        ctx = _Chunk(cols, ext[2, m:], smooth, still, runlen, means, base)
         pos = 0
         while pos < n:
             pos = self._moving(ctx, pos, out) if self.moving else self._idle(ctx, pos)
@@ -678,6 +690,14 @@ class _Chunk:
     runlen: IntArray
     means: FloatArray
     base: int
+
+
+def _cumsum0(data: FloatArray) -> FloatArray:
+    """0 followed by the running sum of ``data``."""
+    out = np.empty(data.size + 1)
+    out[0] = 0.0
+    np.cumsum(data, out=out[1:])
+    return out
 
 
 def _ffill(data: FloatArray, seed: float | None) -> FloatArray:

@@ -37,16 +37,19 @@ def _starts(data: FloatArray) -> npt.NDArray[np.int64]:
     return np.concatenate([[0], np.nonzero(sign[1:] != sign[:-1])[0] + 1])
 
 
-def half_cycle_peaks(data: FloatArray, hysteresis: float = 0.0) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+def half_cycle_peaks(
+    data: FloatArray, hysteresis: float = 0.0, *, starts: npt.NDArray[np.int64] | None = None
+) -> tuple[FloatArray, npt.NDArray[np.int64]]:
     """Split at sign changes; return each half-cycle's max |a| and its sample index.
 
     Zero counts as positive. With ``hysteresis`` > 0 (an option; ISO 18738-1 is not known to
     specify one) half-cycles whose peak stays below it are merged into their neighbours.
+    ``starts``: the half-cycles' first samples (:func:`_starts` of ``data``), if the caller has them.
     """
     if data.size == 0:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     sign = data >= 0
-    starts = _starts(data)
+    starts = _starts(data) if starts is None else starts
     mag = np.abs(data)
     peaks = np.maximum.reduceat(mag, starts)
     ends = np.concatenate([starts[1:], [data.size]])
@@ -90,8 +93,8 @@ class HalfCycles:
         self.hysteresis = hysteresis
         self.shared = hysteresis <= 0 and bool(np.all(np.isfinite(self.data)))
         if self.shared:
-            self.peaks, self.where = half_cycle_peaks(self.data)
             self.starts = _starts(self.data)
+            self.peaks, self.where = half_cycle_peaks(self.data, starts=self.starts)
 
     def window(self, i1: int, i2: int, fs: float) -> PeakToPeak:
         """:func:`peak_to_peak` of ``data[i1 : i2 + 1]``."""
