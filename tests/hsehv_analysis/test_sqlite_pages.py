@@ -301,3 +301,28 @@ def test_a_cell_pointer_outside_its_page_is_a_clear_error(tmp_path: Path) -> Non
         f.write((5000).to_bytes(2, 'big'))
     with pytest.raises(PageError, match='a cell pointer outside its page'):
         _rows_from_pages(db)
+
+
+@pytest.mark.parametrize(
+    'order', [[0, 1, 2, 3], [3, 1, 2, 0], [2, 0, 3, 1]], ids=['ascending', 'down', 'mixed']
+)
+def test_cell_pointers_of_pages_read_in_any_page_order(order: list[int]) -> None:
+    """A B-tree's leaves in key order need not lie in page order (pages split and are reused): the
+    cell pointers of equal pages are read right whatever the order of the pages in the buffer."""
+    ps, width, count = 4096, 8, 11
+    rng = np.random.default_rng(len(order) + order[0])
+    buf = np.zeros(4 * ps + 16, dtype=np.uint8)
+    want = {}
+    for page in range(4):
+        head = page * ps
+        buf[head] = 13
+        buf[head + 3 : head + 5] = np.frombuffer(count.to_bytes(2, 'big'), dtype=np.uint8)
+        ptr = np.sort(rng.choice(np.arange(width + 2 * count, ps - 8), count, replace=False))[::-1]
+        buf[head + width : head + width + 2 * count] = np.frombuffer(
+            ptr.astype('>u2').tobytes(), dtype=np.uint8
+        )
+        want[page] = head + ptr
+    heads = np.array(order, dtype=np.int64) * ps
+    page, cell = sqlite_pages._cell_offsets(buf, heads, heads, width, ps)
+    assert page.tolist() == np.repeat(np.arange(4), count).tolist()
+    assert cell.tolist() == np.concatenate([want[p] for p in order]).tolist()

@@ -206,11 +206,12 @@ def _cell_offsets(
     if np.any(heads - bases + width + 2 * ncell > page_size):
         raise PageError('a cell pointer array that runs past its page')
     count = int(ncell[0]) if ncell.size else 0
-    rows = (heads - heads[0]) // page_size if heads.size else heads
-    if count and np.all(ncell == count) and np.all(heads == heads[0] + rows * page_size):
+    low = int(heads.min()) if heads.size else 0
+    rows = (heads - low) // page_size  # each page counted from the lowest in the buffer
+    if count and np.all(ncell == count) and np.all(heads == low + rows * page_size):
         # pages of as many cells, their headers at one offset: the pointers through one view of them
         pointers = np.ndarray(
-            (int(rows[-1]) + 1, count), dtype='>u2', buffer=buf, offset=int(heads[0]) + width,
+            (int(rows.max()) + 1, count), dtype='>u2', buffer=buf, offset=low + width,
             strides=(page_size, 2),
         )  # fmt: skip
         ptr = pointers[rows].reshape(-1).astype(np.int64)
