@@ -28,7 +28,9 @@ Live (unless --no-live), into the installed analyser node, each probe a fresh no
 - ``live_max_lossless_rate_hz``: the highest Imu rate at which every sample was taken and every
   trip reported complete with nothing missing, for --rate-seconds per probe (60; --quick: 10, at
   least one whole trip), doubling from 1 kHz, then bisection to 10 %. ``live_publisher_max_rate_hz``
-  is what this machine's Python publisher reached: beyond it no rate can be tested.
+  is what this machine's Python publisher reached: beyond it no rate can be tested
+  (``live_first_rate_not_reached_hz``: the first rate it fell short of while nothing was lost;
+  ``live_first_lossy_rate_hz``: the first rate at which something was).
 
 Needs the built workspace; runs in a private network namespace where possible.
 """
@@ -316,9 +318,12 @@ def lossless(probe: dict) -> bool:
 def bench_max_rate(rig: LiveRig, seconds: float, *, low: float = 1000.0, high: float = 64000.0) -> dict:
     """Highest Imu rate taken with zero loss for ``seconds``: doubling from ``low``, then bisection
     to 10 %. The rate is what this machine's Python publisher reached (it is paced, and it is also
-    a limit: ``live_publisher_max_rate_hz``)."""
+    a limit: ``live_publisher_max_rate_hz``). Above the highest rate proven, the lowest rate that was
+    lossy (``live_first_lossy_rate_hz``) or that the publisher did not reach within 5 % while nothing
+    was lost (``live_first_rate_not_reached_hz``); the other is None."""
     probes = []
     good, bad = None, None
+    lossy = False
     rate = low
     while rate <= high:
         p = live_probe(rig, seconds, rate)
@@ -327,7 +332,7 @@ def bench_max_rate(rig: LiveRig, seconds: float, *, low: float = 1000.0, high: f
             good = rate
             rate *= 2
         else:
-            bad = rate
+            bad, lossy = rate, not lossless(p)
             break
     while good is not None and bad is not None and bad / good > 1.1:
         rate = round((good * bad) ** 0.5)
@@ -336,10 +341,11 @@ def bench_max_rate(rig: LiveRig, seconds: float, *, low: float = 1000.0, high: f
         if lossless(p) and p['publisher_rate_hz'] >= 0.95 * rate:
             good = rate
         else:
-            bad = rate
+            bad, lossy = rate, not lossless(p)
     return {
         'live_max_lossless_rate_hz': good,
-        'live_first_lossy_rate_hz': bad,
+        'live_first_lossy_rate_hz': bad if lossy else None,
+        'live_first_rate_not_reached_hz': None if lossy else bad,
         'live_publisher_max_rate_hz': max(p['publisher_rate_hz'] for p in probes),
         'live_rate_probes': probes,
     }
