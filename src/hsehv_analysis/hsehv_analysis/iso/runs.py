@@ -316,31 +316,21 @@ class RunSegmenter:
         for k, c in enumerate(cols[1:4]):
             ext[k, m:] = _ffill(c, self._tail[k, -1] if m else None)
         base = self._abs  # absolute index (since the last reset) of the first sample of this chunk
-        # trailing moving average of z over w samples (shorter after a reset)
-        zc = ext[2]
-        ref = float(zc[0])
-        dz = zc - ref
-        size = zc.size + 1
-        cz = _cumsum0(dz)
-        w, win = self._w, self._win
-        if m + 1 >= w:  # every average over w samples: slices of the sums (the usual case)
-            smooth = (cz[m + 1 :] - cz[m + 1 - w : size - w]) / float(w) + ref
-        else:
-            hi = np.arange(m + 1, m + n + 1)
-            lo = np.maximum(hi - w, 0)
-            smooth = (cz[hi] - cz[lo]) / (hi - lo) + ref
-        # still windows of win samples ending at each sample
-        c2 = _cumsum0(dz**2)
-        c1 = _cumsum0(np.arange(zc.size, dtype=np.float64) * dz)
+        # z's trailing average over w samples and its still windows of win, from running sums
+        ref = float(ext[2, 0])
+        dz = ext[2] - ref
+        cz, c2, c1 = _cumsum0(dz), _cumsum0(dz**2), _cumsum0(np.arange(dz.size, dtype=np.float64) * dz)
+        w, win, size = self._w, self._win, dz.size + 1
         hi = np.arange(m + 1, m + n + 1)
         lo = hi - win
-        if m + 1 >= win:  # every window whole: slices (the usual case)
-            valid: npt.NDArray[np.bool_] | bool = True
+        valid: npt.NDArray[np.bool_] | None = None
+        if m + 1 >= max(w, win):  # the tail is whole (the usual case): slices of the sums
             top, low = slice(m + 1, None), slice(m + 1 - win, size - win)
-        else:
-            valid = lo >= 0
-            lo = np.maximum(lo, 0)
+            smooth = (cz[top] - cz[m + 1 - w : size - w]) / float(w) + ref
+        else:  # shorter after a reset
+            valid, lo, lo_w = lo >= 0, np.maximum(lo, 0), np.maximum(hi - w, 0)
             top, low = hi, lo  # type: ignore[assignment]
+            smooth = (cz[hi] - cz[lo_w]) / (hi - lo_w) + ref
         s0 = cz[top] - cz[low]
         mean = s0 / win
         var = (c2[top] - c2[low]) / win - mean * mean
@@ -348,8 +338,7 @@ class RunSegmenter:
         slope = ((c1[top] - c1[low]) - jbar * s0) / (win * (win * win - 1) / 12.0)
         limit = self.options.rest_std
         still = (var <= limit * limit) & (np.abs(slope * (win - 1)) <= limit)
-        if valid is not True:
-            still &= valid
+        still &= True if valid is None else valid
         means = np.empty((3, n))
         means[2] = mean + ref
         for k in (0, 1):
@@ -694,8 +683,7 @@ class _Chunk:
 
 def _cumsum0(data: FloatArray) -> FloatArray:
     """0 followed by the running sum of ``data``."""
-    out = np.empty(data.size + 1)
-    out[0] = 0.0
+    out = np.zeros(data.size + 1)
     np.cumsum(data, out=out[1:])
     return out
 
