@@ -7,8 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[1]
 SCRIPT = REPO / 'scripts' / 'check_shape.py'
 _spec = importlib.util.spec_from_file_location('check_shape', SCRIPT)
@@ -121,9 +119,9 @@ def test_an_undeclared_import_fails(tmp_path: Path) -> None:
     assert 'hsehv_x: python3-numpy' in '\n'.join(lines)
 
 
-@pytest.mark.slow
 def test_src_keeps_its_shape() -> None:
-    """The rules hold on src/ (fails until every part of issue 17 is merged)."""
+    """The rules hold on src/ (about a second: in ``make check``, so that a module grown past the
+    limit is seen before the full suite)."""
     out = subprocess.run([sys.executable, str(SCRIPT)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
     assert 'shape: ok' in out.stdout
