@@ -226,16 +226,6 @@ def _cell_offsets(
     return page, bases[page] + ptr
 
 
-def _interior(pf: PageFile, number: int, kind: int) -> list[int]:
-    """The children (in order, the right-most last) of an interior page of ``kind``."""
-    buf = pf.page(number)
-    head = pf.header_at(number)
-    if buf[head] != kind:
-        raise PageError(f'page {number}: type {buf[head]}, expected {kind}')
-    _, cells = _cell_offsets(buf, np.array([head]), np.array([0]), 12, pf.page_size)
-    return _be(buf, cells, 4).tolist() + [int(_be(buf, np.array([head + 8]), 4)[0])]
-
-
 def _kind(pf: PageFile, number: int) -> int:
     return int(pf.page(number)[pf.header_at(number)])
 
