@@ -210,12 +210,14 @@ def _frame_lens(
     starts: npt.NDArray[np.int64],
     sizes: npt.NDArray[np.int64],
     encoding: Encoding,
+    whole: Fields,
 ) -> npt.NDArray[np.int64]:
-    """The frame_id length of every message, or -1 where it is not a little-endian fixed-layout candidate."""
+    """The frame_id length of every message, or -1 where it is not a little-endian fixed-layout candidate
+    (``whole``: the fields at ``starts``)."""
     out = np.full(starts.size, -1, dtype=np.int64)
     cand = np.flatnonzero(sizes >= _FRAME_AT + 4)
     if cand.size == starts.size:  # the usual case: every message long enough
-        fields = Fields(buf, starts)
+        fields = whole
         if encoding == 'cdr':
             cand = cand[fields.get(1, 1, 'u1') == 1]  # little-endian CDR only
             if cand.size < starts.size:
@@ -254,7 +256,8 @@ def decode_at(
     bad = np.zeros(m, dtype=bool)
     if m == 0:
         return out_t, out, bad
-    flen = _frame_lens(buf, starts, sizes, encoding)
+    whole = Fields(buf, starts)
+    flen = _frame_lens(buf, starts, sizes, encoding, whole)
     slow: list[int] = list(np.flatnonzero(flen < 0))
     keys = sizes * 4096 + flen
     fixed = np.flatnonzero(flen >= 0)
@@ -267,7 +270,7 @@ def decode_at(
             slow.extend(sel)
             continue
         every = sel.size == m
-        at = Fields(buf, starts if every else starts[sel])
+        at = whole if every else Fields(buf, starts[sel])
         sec = at.get(lay.sec, 4, '<i4').astype(np.int64)
         nsec = at.get(lay.nsec, 4, '<u4').astype(np.int64)
         if every:

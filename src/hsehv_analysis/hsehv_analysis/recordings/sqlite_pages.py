@@ -110,9 +110,11 @@ def varints(buf: U8Array, pos: IntArray) -> tuple[IntArray, IntArray]:
     return value, length
 
 
-def _ints(buf: U8Array, pos: IntArray, stype: IntArray | int) -> IntArray:
-    """Record integers of serial types ``stype`` (1-6, 8, 9; one for all or one each) at ``pos``:
-    big-endian two's complement, each read over its own width only."""
+def _ints(fields: Fields, offset: int | IntArray, stype: IntArray | int) -> IntArray:
+    """Record integers of serial types ``stype`` (1-6, 8, 9; one for all or one each) at ``fields``'
+    positions plus ``offset``: big-endian two's complement, each read over its own width only."""
+    buf = fields.buf
+    pos = fields.pos + offset
     out = np.zeros(pos.size, dtype=np.int64)
     if pos.size == 0:
         return out
@@ -122,14 +124,16 @@ def _ints(buf: U8Array, pos: IntArray, stype: IntArray | int) -> IntArray:
     for kind in [first] if one else np.unique(kinds).tolist():
         at = slice(None) if one else kinds == kind
         where = pos if one else pos[at]
+        # the positions' fields as given when they are all of them at one offset, else their own
+        src, off = (fields, offset) if one and isinstance(offset, int) else (Fields(buf, where), 0)
         width = int(_INT_SIZE[kind])
         if kind in (8, 9):
             out[at] = kind - 8
         elif width in (1, 2, 4, 8):
-            out[at] = Fields(buf, where).get(0, width, f'>i{width}').astype(np.int64)
+            out[at] = src.get(off, width, f'>i{width}').astype(np.int64)
         elif int(where.min()) >= 8 - width:  # 3 or 6 bytes: the 8 ending with them, sign-extended
             shift = np.uint64(64 - 8 * width)
-            wide = Fields(buf, where).get(width - 8, 8, '>u8').astype(np.uint64)
+            wide = src.get(off + width - 8, 8, '>u8').astype(np.uint64)
             out[at] = (wide << shift).view(np.int64) >> shift.astype(np.int64)
         else:
             val = np.zeros(where.size, dtype=np.int64)
@@ -197,6 +201,11 @@ class PageFile:
         """Offset of the B-tree page header in page ``number`` (page 1 starts with the file header)."""
         return 100 if number == 1 else 0
 
+    @staticmethod
+    def heads(numbers: IntArray, bases: IntArray) -> IntArray:
+        """Where the B-tree page headers of pages ``numbers``, read at ``bases``, lie in their buffer."""
+        return bases + np.where(numbers == 1, 100, 0)
+
 
 def _cell_offsets(
     buf: U8Array, heads: IntArray, bases: IntArray, width: int, page_size: int
@@ -238,7 +247,7 @@ def _table_leaves(pf: PageFile, root: int) -> IntArray:
         if _kind(pf, int(level[0])) == _TABLE_LEAF:
             return level
         buf, bases = pf.read(level)  # the whole level at once
-        heads = bases + np.where(level == 1, 100, 0)
+        heads = pf.heads(level, bases)
         if not np.all(buf[heads] == _TABLE_INTERIOR):
             raise PageError(f'a page of the table B-tree is not of type {_TABLE_INTERIOR}')
         page, cells = _cell_offsets(buf, heads, bases, 12, pf.page_size)
@@ -257,7 +266,7 @@ def _leaf_cells(pf: PageFile, numbers: IntArray) -> Cells:
     (:func:`_parse`).
     """
     buf, bases = pf.read(numbers)
-    heads = bases + np.where(numbers == 1, 100, 0)
+    heads = pf.heads(numbers, bases)
     if not np.all(buf[heads] == _TABLE_LEAF):
         raise PageError('a table leaf changed type')
     page, cell = _cell_offsets(buf, heads, bases, 8, pf.page_size)
@@ -356,8 +365,8 @@ def _rows_like(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray, lay: _
     rowid = np.zeros(n, dtype=np.int64)
     for k in range(lay.rowid_len):
         rowid = (rowid << 7) | (rows.get(r0 + k, 1, 'u1') & 0x7F)
-    topic = _ints(buf, at + lay.topic[1], lay.topic[0])
-    stamp = _ints(buf, at + lay.stamp[1], lay.stamp[0])
+    topic = _ints(rows, lay.topic[1], lay.topic[0])
+    stamp = _ints(rows, lay.stamp[1], lay.stamp[0])
     start = at + lay.data[0]
     size = np.full(n, lay.data[1], dtype=np.int64)
     if like.all():
@@ -396,8 +405,9 @@ def _parse(pf: PageFile, buf: U8Array, cell: IntArray, end: IntArray) -> Cells:
     if not np.all(psize == hsize + s_topic + s_time + size):
         raise PageError('a messages row whose length does not add up')
     body = rec + hsize
-    topic = _ints(buf, body, t_topic)
-    stamp = _ints(buf, body + s_topic, t_time)
+    bodies = Fields(buf, body)
+    topic = _ints(bodies, 0, t_topic)
+    stamp = _ints(bodies, s_topic, t_time)
     start = body + s_topic + s_time
     local = psize <= pf.usable - 35
     if np.any(local & (start + size > end)):
