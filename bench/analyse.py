@@ -15,6 +15,10 @@ burst of other work on a shared machine counts against neither), each in a child
 second on the same bag (1 sample = 1 Imu message): above 1, hsehv analyses faster than rosbags
 alone iterates. ``ratio_to_raw_iteration_with_startup`` the same with hsehv's start-up counted,
 ``ratio_to_raw_iteration_cpu`` from the two processes' CPU times (less sensitive to other load).
+Each analysis is also split in two (a third kind of child, ``parts``): ``reading_s``, the bag read
+into the library's sample chunks (kept in memory), and ``numerics_s``, run detection and the ISO
+analysis of those chunks; ``ratio_ceiling_if_reading_took_no_time`` = samples / ``numerics_s`` /
+rosbags' rate, the ratio no reader can take the analysis past.
 Peak RSS of the analysis (in its child process) against the arrays of the longest run (3 axes +
 times, float64) times 3 plus a stated constant (the peak RSS of analysing a one-trip bag).
 
@@ -109,6 +113,24 @@ def child(mode: str, bag: str) -> None:
         with Reader(bag) as r:
             for _ in r.messages():
                 count += 1
+    elif mode == 'parts':
+        chunks = list(BagSource(Path(bag)).chunks())
+        read_s, read_cpu = time.perf_counter() - t, time.process_time() - c
+        t, c = time.perf_counter(), time.process_time()
+        runs = sum(1 for _ in iter_runs(chunks))
+        numerics_s, numerics_cpu = time.perf_counter() - t, time.process_time() - c
+        print(
+            json.dumps(
+                {
+                    'read_s': read_s,
+                    'read_cpu': read_cpu,
+                    'numerics_s': numerics_s,
+                    'numerics_cpu': numerics_cpu,
+                    'runs': runs,
+                }
+            )
+        )
+        return
     else:
         for _ in iter_runs(BagSource(Path(bag)).chunks()):
             runs += 1
@@ -141,11 +163,14 @@ def run_child(mode: str, bag: Path) -> dict:
 
 def bench_storage(bag: Path, n: int) -> dict:
     """Raw iteration and analysis of one bag, alternately, twice each; the faster run of each kind."""
-    raws, anas = [], []
+    raws, anas, parts = [], [], []
     for _ in range(2):
         raws.append(run_child('raw', bag))
         anas.append(run_child('analyse', bag))
+        parts.append(run_child('parts', bag))
     raw = min(raws, key=lambda d: d['time'])
+    read_s = min(d['read_s'] for d in parts)
+    numerics_s = min(d['numerics_s'] for d in parts)
     ana = min(anas, key=lambda d: d['time'])
     whole = min(d['whole_s'] for d in anas)
     raw_rate = raw['messages'] / raw['time']
@@ -161,6 +186,9 @@ def bench_storage(bag: Path, n: int) -> dict:
         'ratio_to_raw_iteration': round(n / ana['time'] / raw_rate, 2),
         'ratio_to_raw_iteration_with_startup': round(n / whole / raw_rate, 2),
         'ratio_to_raw_iteration_cpu': round(n / ana['cpu'] / (raw['messages'] / raw['cpu']), 2),
+        'reading_s': round(read_s, 2),
+        'numerics_s': round(numerics_s, 2),
+        'ratio_ceiling_if_reading_took_no_time': round(n / numerics_s / raw_rate, 2),
         'peak_rss_mb': round(ana['peak_rss_mb'], 1),
         'rss_after_imports_mb': round(ana['base_rss_mb'], 1),
     }

@@ -1,5 +1,6 @@
 """Helpers shared by test modules (tests/ is on pytest's pythonpath): the command lines run as
-processes, and FIFOs that tell whether anything opened them."""
+processes (modules, and nodes that must refuse to start), and FIFOs that tell whether anything
+opened them."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -64,3 +67,32 @@ def watched_fifo(path: Path) -> Iterator[threading.Event]:
     finally:
         os.close(os.open(path, os.O_RDONLY | os.O_NONBLOCK))  # lets a waiting writer go
         thread.join(timeout=10)
+
+
+def ros_args(*params: str) -> list[str]:
+    """``--ros-args -p NAME:=VALUE ...`` for the parameters ``params`` (``NAME:=VALUE`` each)."""
+    out = ['--ros-args']
+    for p in params:
+        out += ['-p', p]
+    return out
+
+
+def run_to_exit(executable, env: dict[str, str], package: str, exe: str, *params: str, timeout: float = 30.0):
+    """Run a node that must refuse to start; (returncode, output). A node that keeps running fails.
+
+    ``executable``: the ``executable`` fixture (package, name -> path); ``env``: the ROS environment.
+    """
+    proc = subprocess.Popen(
+        [str(executable(package, exe)), *ros_args(*params)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, _ = proc.communicate()
+        pytest.fail(f'{exe} {params} did not refuse to start:\n{out[-2000:]}')
+    return proc.returncode, out

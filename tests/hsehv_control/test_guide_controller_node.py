@@ -15,6 +15,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from helpers import ros_args, run_to_exit
+
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip('rclpy')
@@ -30,13 +32,6 @@ PLANT = dataclasses.replace(KLK2, m=KLK2.m * 1.08, k=KLK2.k * 0.9, c=KLK2.c * 1.
 SPEED = 7.0
 TRAVEL = 42.0
 SEED = 3
-
-
-def ros_args(*params: str) -> list[str]:
-    out = ['--ros-args']
-    for p in params:
-        out += ['-p', p]
-    return out
 
 
 def plant_params(*extra: str) -> list[str]:
@@ -242,26 +237,6 @@ def test_controller_killed_mid_trip_leaves_a_passive_car_and_a_warning(start_nod
         assert node.stop() == 0
 
 
-def run_to_exit(executable, ros_env_for, package: str, exe: str, *params: str, timeout: float = 60.0):
-    """Run a node that must refuse to start; (returncode, output). A node that keeps running fails."""
-    import subprocess
-
-    proc = subprocess.Popen(
-        [str(executable(package, exe)), *ros_args(*params)],
-        env=ros_env_for,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        out, _ = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-        pytest.fail(f'{exe} {params} did not refuse to start:\n{out[-2000:]}')
-    return proc.returncode, out
-
-
 @pytest.mark.parametrize(
     ('package', 'exe', 'params', 'needle'),
     [
@@ -282,7 +257,7 @@ def run_to_exit(executable, ros_env_for, package: str, exe: str, *params: str, t
     ],
 )
 def test_bad_start_parameters_exit_2_with_one_line(executable, ros_env_for, package, exe, params, needle):
-    rc, out = run_to_exit(executable, ros_env_for, package, exe, *params)
+    rc, out = run_to_exit(executable, ros_env_for, package, exe, *params, timeout=60.0)
     lines = [line for line in out.splitlines() if line.strip()]
     assert rc == 2, out
     assert len(lines) == 1 and lines[0].startswith(f'{exe}: ') and needle in lines[0], out

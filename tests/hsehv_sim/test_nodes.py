@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import ros_args, run_to_exit
+
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip('rclpy')
@@ -31,13 +33,6 @@ TRIP = [
 ]
 MOTION = JerkLimitedTrip(travel=10.0, speed=2.0, acceleration=1.0, jerk=1.5, dwell=0.5, start_height=3.7)
 RAIL = SineProfile(1e-3, 3e-4, 5.0)
-
-
-def ros_args(*params: str) -> list[str]:
-    out = ['--ros-args']
-    for p in params:
-        out += ['-p', p]
-    return out
 
 
 class Listener:
@@ -212,26 +207,6 @@ def test_malformed_excitation_is_rejected_and_the_node_keeps_running(start_node,
     log = sim.output()
     assert 'inconsistent block' in log and 'non-finite' in log
     assert sim.proc.poll() is None
-
-
-def run_to_exit(executable, ros_env_for, package: str, exe: str, *params: str, timeout: float = 30.0):
-    """Run a node that must refuse to start; (returncode, output). A node that keeps running fails."""
-    import subprocess
-
-    proc = subprocess.Popen(
-        [str(executable(package, exe)), *ros_args(*params)],
-        env=ros_env_for,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        out, _ = proc.communicate(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-        pytest.fail(f'{exe} {params} did not refuse to start:\n{out[-2000:]}')
-    return proc.returncode, out
 
 
 @pytest.mark.parametrize(
