@@ -552,3 +552,31 @@ def test_started_during_an_acceleration_then_the_next_trip_right(start_node, rcl
     assert run.y.max_peak_to_peak == pytest.approx(ref.vibration['y'].pp.max_pkpk, rel=0.02)
     time.sleep(3.0)  # the silence after B: nothing more
     assert len(got) == 2
+
+
+def test_a_tool_that_joins_after_the_trip_gets_its_report(start_node, rclpy_node, imu_link) -> None:
+    """ride_quality keeps its last reports for late joiners (a dashboard, ``ros2 topic echo`` started
+    after the ride) and still reaches volatile subscribers (was: volatile, so a transient-local
+    subscriber was incompatible and a late one got nothing)."""
+    from hsehv_msgs.msg import RideQuality
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    pub, got = imu_link
+    rec = trips(2)
+    node = start_node('hsehv_analysis', 'analyser', '--ros-args', '-p', 'timeout:=1.0')
+    wait_subscribed(rclpy_node, pub)
+    publish_imu(pub, rec, rate=FAST)
+    assert rclpy_node.spin_until(lambda: len(got) >= 2, 120), node.output()
+    late: list = []
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+    rclpy_node.create_subscription(RideQuality, 'ride_quality', late.append, qos)
+    assert rclpy_node.spin_until(lambda: len(late) >= 2, 30), 'a late subscriber got no report'
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in late] == [
+        (m.header.stamp.sec, m.header.stamp.nanosec) for m in got
+    ]
+    assert [m.y.max_peak_to_peak for m in late] == [m.y.max_peak_to_peak for m in got]

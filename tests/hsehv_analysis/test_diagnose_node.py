@@ -96,6 +96,16 @@ def test_analyser_publishes_the_library_diagnosis(start_node, rclpy_node) -> Non
     assert list(msg.mode_frequency) == []
     assert any(w.startswith('modes y:') for w in msg.warnings)
     assert msg.heights_reliable
+    # a tool that joins after the ride is sent the diagnosis too (transient-local results)
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    late: list[RideDiagnostics] = []
+    qos = QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
+    rclpy_node.create_subscription(RideDiagnostics, 'ride_diagnostics', late.append, qos)
+    assert rclpy_node.spin_until(lambda: late, 30), 'a late subscriber got no diagnosis'
+    assert len(late) == 1 and list(late[0].jolt_time) == list(msg.jolt_time)
     analyser.stop()
 
 

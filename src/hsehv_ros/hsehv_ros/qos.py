@@ -6,11 +6,15 @@ absorb ten seconds of a 1 kHz Imu stream (100 s of 10-sample blocks) should a su
 for a while. A reliable publisher whose subscriber's history is full blocks on its own history
 (keep-last on both ends), so it is slowed rather than its samples overwritten, as long as the
 subscriber drains faster than the depth fills. Best-effort subscribers (sensor tools) still match.
+
+Results (one message per run: RideQuality, RideDiagnostics) are reliable, keep-last 10 and
+transient-local: a tool that joins after a ride (a dashboard, ``ros2 topic echo`` started late) is
+sent the last 10, and volatile subscribers match as before.
 """
 
 from __future__ import annotations
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 STREAM_DEPTH = 10000
 """History depth of every hsehv data stream, on publishers and subscribers [messages]."""
@@ -18,6 +22,17 @@ STREAM_DEPTH = 10000
 STREAM_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH, reliability=ReliabilityPolicy.RELIABLE
 )
+
+RESULT_DEPTH = 10
+"""Results a late-joining subscriber is sent: the last runs' reports [messages]."""
+
+RESULT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=RESULT_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""QoS of the per-run result topics (ride_quality, ride_diagnostics)."""
 
 RELIABILITY = ('reliable', 'best_effort')
 """Reliability names accepted by :func:`stream_qos` (and by the nodes' ``reliability`` parameter)."""

@@ -46,7 +46,7 @@ from hsehv_core.text import one_line
 from hsehv_ros.entry import run, trace
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
-from hsehv_ros.qos import RELIABILITY, stream_qos
+from hsehv_ros.qos import RELIABILITY, RESULT_QOS, stream_qos
 from hsehv_ros.stamps import from_ns
 
 if TYPE_CHECKING:
@@ -412,7 +412,7 @@ class Analyser(Node):
         self.group = ReentrantCallbackGroup()
         if self.has_sound:
             self.create_subscription(Float64, p['sound_topic'], self.on_sound, 10, callback_group=self.group)
-        self.pub = self.create_publisher(RideQuality, 'ride_quality', 10)
+        self.pub = self.create_publisher(RideQuality, 'ride_quality', RESULT_QOS)
         self.live_pub = self.create_publisher(Float64, 'ride_quality/live_y_pkpk', 10)
         self.diagnosis = None
         if p['diagnose']:

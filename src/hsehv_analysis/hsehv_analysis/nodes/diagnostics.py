@@ -17,6 +17,7 @@ from hsehv_msgs.msg import RideDiagnostics
 
 from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, RunDiagnostics, diagnose_run
 from hsehv_analysis.iso.analysis import RunResult
+from hsehv_ros.qos import RESULT_QOS
 from hsehv_ros.stamps import from_ns
 
 
@@ -67,10 +68,10 @@ class DiagnosisPublisher:
     def __init__(
         self, node, topic: str = 'ride_diagnostics', options: DiagnosisOptions | None = None
     ) -> None:
-        """Create the publisher (depth 10, reliable) and the worker."""
+        """Create the publisher (the result QoS: reliable, keep-last 10, transient-local) and the worker."""
         self.node = node
         self.options = options or DiagnosisOptions()
-        self.pub = node.create_publisher(RideDiagnostics, topic, 10)
+        self.pub = node.create_publisher(RideDiagnostics, topic, RESULT_QOS)
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix='diagnosis')
         self.lock = threading.Lock()
         self.published = 0
