@@ -101,6 +101,7 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     t = active['table']
     assert list(t) == ['none', 'skyhook', 'lqr', 'lqr_map']
     assert active['design']['k'] == ride['identified']['k_n_m']  # designed for the identified car
+    assert active['design_source'] == 'identified'
     assert t['none']['force_peak_n'] == 0.0
     for name in ('skyhook', 'lqr', 'lqr_map'):
         assert t[name]['a95_mg'] < t['none']['a95_mg'], name

@@ -164,8 +164,10 @@ def run(client, graph, out: Path, settings: dict, identified: dict | None) -> di
     cfg, acfg = settings['ride'], settings['active']
     car = CarParameters(**{k: float(v) for k, v in cfg['car'].items()})
     design = {k: float(getattr(car, k)) for k in ('m', 'J', 'k', 'c', 'l1', 'l2')}
+    source = 'car file'
     if identified:  # the controllers are designed for the identified car, not the simulated one
         design['k'], design['c'] = float(identified['k_n_m']), float(identified['c_n_s_m'])
+        source = 'identified'
     for node in graph.nodes:
         if node.name in ('simulator', 'rail_profile') and node.running():
             graph.stop(node)
@@ -176,7 +178,7 @@ def run(client, graph, out: Path, settings: dict, identified: dict | None) -> di
     )
     _say(
         f'{length:g} m at {acfg["speed"]:g} m/s from {start:g} m over the ride case rail, controllers '
-        f'designed for k={design["k"]:.0f} N/m, c={design["c"]:.0f} N s/m (identified)'
+        f'designed for k={design["k"]:.0f} N/m, c={design["c"]:.0f} N s/m ({SOURCES[source]})'
     )
     rides, rail_map = {}, None
     for controller in acfg['controllers']:
@@ -225,6 +227,7 @@ def run(client, graph, out: Path, settings: dict, identified: dict | None) -> di
     return {
         'table': table,
         'design': design,
+        'design_source': source,
         'section_m': [start, start + length],
         'speed_m_s': float(acfg['speed']),
         'figures': [p.relative_to(out).as_posix() for p in figures],
@@ -290,20 +293,42 @@ def _figures(out: Path, rides: dict, apply_exact) -> list[Path]:
     return paths
 
 
+SOURCES = {
+    'identified': 'identified from the ride case',
+    'car file': "the car file's values: nothing identified",
+}
+"""Where the car the controllers are designed for comes from (the summary's ``design_source``)."""
+
+
 def report_section(summary: dict) -> str:
     """Markdown section of the active case for report.md."""
     t = summary['table']
     d = summary['design']
     lo, hi = summary['section_m']
+    source = summary.get('design_source', 'identified')
+    if source not in SOURCES:
+        raise ValueError(f'design_source must be one of {", ".join(SOURCES)}, got {source!r}')
+    values = f'(k {d["k"]:.0f} N/m, c {d["c"]:.0f} N s/m)'
+    if source == 'identified':
+        design = (
+            f'The controllers are designed for the identified car {values}; the simulator rides the '
+            'measured one'
+        )
+    else:
+        design = (
+            'Nothing was identified (the ride case was skipped): the controllers are designed for the '
+            f"car file's values {values}, the very car the simulator rides, so this is not a test of a "
+            'controller on a car it was not designed for. The simulator rides it'
+        )
     lines = [
         '## Active guides in the ROS graph: the measured car, passive and active',
         '',
         (
-            f'The ride case car over its rail from {lo:g} to {hi:g} m at {summary["speed_m_s"]:g} m/s, '
+            f'The car of the ride settings (`ride.car`) over their rail from {lo:g} to {hi:g} m at '
+            f'{summary["speed_m_s"]:g} m/s, '
             'ridden through rail_profile -> simulator (active) <-> guide_controller in lockstep (one '
             'guide/sensors and one guide/force per sample, every sample answered), recorded and analysed '
-            'from the bags. The controllers are designed for the identified car '
-            f'(k {d["k"]:.0f} N/m, c {d["c"]:.0f} N s/m); the simulator rides the measured one with noisy '
+            f'from the bags. {design} with noisy '
             'sensors and the default actuator (2 ms, 20 Hz, 300 N); the rail map comes from the passive '
             "ride's recorded sensors."
         ),
