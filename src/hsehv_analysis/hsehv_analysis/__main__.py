@@ -30,6 +30,8 @@ def parser() -> argparse.ArgumentParser:
         prog='python -m hsehv_analysis',
         description='ISO 18738-1 ride-quality analysis of bags (folder, .mcap, .db3), EVIMP1, phone-app '
         'exports (phyphox, Science Journal, Physics Toolbox, SensorLog) and CSV files.',
+        epilog='Many recordings into one table, locally or on a Dask cluster: python -m hsehv_analysis '
+        'fleet FOLDER ... (fleet --help).',
     )
     p.add_argument('files', nargs='+', metavar='FILE')
     p.add_argument(

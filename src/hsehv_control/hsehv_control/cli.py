@@ -129,7 +129,11 @@ def ride_kwargs(args) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog='python -m hsehv_control', description=__doc__.split('\n\n')[0])
+    p = OneLineParser(
+        prog='python -m hsehv_control',
+        description='Active guides: ride a car passive and with a controller (evaluate), or tune a '
+        "controller's options (tune).",
+    )
     sub = p.add_subparsers(dest='command', required=True, parser_class=OneLineParser)
     ev = sub.add_parser('evaluate', help='one ride, passive and with a controller')
     add_ride_arguments(ev)

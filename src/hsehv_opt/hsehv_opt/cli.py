@@ -1,4 +1,4 @@
-"""Command line: ``python -m hsehv_opt {optimise,identify,table2,evaluate,compare,direct}``.
+"""Command line: ``python -m hsehv_opt {optimise,identify,table2,evaluate,compare,direct,sweep}``.
 
 Bad input exits with status 2 and one line on stderr; progress of long runs goes to stderr.
 """
@@ -488,7 +488,11 @@ def _common(p) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = OneLineParser(prog='python -m hsehv_opt', description=__doc__.splitlines()[0])
+    ap = OneLineParser(
+        prog='python -m hsehv_opt',
+        description="Guide-system optimisation (k, c, L) of the paper's car or of a car identified from "
+        'a recorded ride: surrogate + multi-objective GA, verified by the true model.',
+    )
     sub = ap.add_subparsers(dest='command', required=True, parser_class=OneLineParser)
     p = sub.add_parser('optimise', help='LHS + surrogate + MOGA + selection + verification')
     _common(p)
@@ -541,6 +545,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--scheduler', help='Dask scheduler for the true-model evaluations (tcp://host:8786)')
     add_connect_timeout(p)
     p.set_defaults(func=cmd_direct)
+    # dispatched by main() before this parser (hsehv_opt.studies.sweep has its own): listed for --help
+    sub.add_parser(
+        'sweep',
+        help='the true model over a grid or a Latin hypercube of (k, c, L), locally or on Dask '
+        '(sweep --help)',
+        add_help=False,
+    )
     return ap
 
 
