@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import signal
 import time
 from pathlib import Path
 
@@ -473,3 +475,37 @@ def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_a_stopped_simulator_says_what_it_missed(start_node, rclpy_node):
+    """A subscriber that stops acknowledging (the simulator SIGSTOPped: a process that gets no CPU)
+    is not waited for: the reliable keep-last writer overwrites the oldest of its 10000 blocks
+    behind it (measured: rail_profile is not slowed). What the simulator missed it says, counted by
+    sequence, and its counts add up to the trip. (hsehv_ros.qos, docs/live-analysis.md)"""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from hsehv_ros.qos import STREAM_DEPTH
+
+    got: list = []
+    keep_up = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10**5, reliability=ReliabilityPolicy.RELIABLE)
+    rclpy_node.create_subscription(ShoeExcitation, 'shoe_excitation', got.append, keep_up)
+    sim = start_node('hsehv_sim', 'simulator')
+    assert rclpy_node.spin_until(lambda: rclpy_node.count_subscribers('shoe_excitation') >= 2, 60)
+    motion = dataclasses.replace(MOTION, travel=30.0)
+    n = int(round(motion.duration / 1e-3)) + 1
+    assert n > STREAM_DEPTH + 10  # one block per sample: more than the writer's history holds
+    params = ['motion.travel:=30.0', *TRIP[1:3], 'time_scale:=5.0', 'samples_per_message:=1']
+    rail = start_node('hsehv_sim', 'rail_profile', *ros_args(*params, 'wait_for:=[shoe_excitation=2]'))
+    assert rclpy_node.spin_until(lambda: 'trip 1 (id' in rail.output(), 60), rail.output()
+    sim.proc.send_signal(signal.SIGSTOP)
+    try:  # the whole trip goes out while the simulator is stopped: rail_profile is not held back
+        assert rclpy_node.spin_until(lambda: len(got) >= n, 60), f'{len(got)} of {n}\n{rail.output()}'
+    finally:
+        sim.proc.send_signal(signal.SIGCONT)
+    assert rclpy_node.spin_until(lambda: 'trip 1 done' in sim.output(), 60), sim.output()[-2000:]
+    line = next(ln for ln in sim.output().splitlines() if 'trip 1 done' in ln)
+    samples = int(line.split(' samples so far')[0].rsplit(' ', 1)[1])
+    missing = int(line.split(' missing')[0].rsplit(' ', 1)[1])
+    assert 0 < missing < n and samples == n - missing, line
+    assert 'excitation samples missing' in sim.output()
+    assert rail.proc.poll() is None and sim.proc.poll() is None

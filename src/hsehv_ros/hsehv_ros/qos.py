@@ -3,9 +3,10 @@
 Excitation blocks, car state and car acceleration are reliable, keep-last 10000: a recorder or
 analyser must not lose samples when the simulation runs faster than real time, and 10000 messages
 absorb ten seconds of a 1 kHz Imu stream (100 s of 10-sample blocks) should a subscriber fall behind
-for a while. A reliable publisher whose subscriber's history is full blocks on its own history
-(keep-last on both ends), so it is slowed rather than its samples overwritten, as long as the
-subscriber drains faster than the depth fills. Best-effort subscribers (sensor tools) still match.
+for a while. Beyond that the writer is not sure to wait: it may block in ``publish()`` for its max
+blocking time ("cannot publish data"), or overwrite the oldest unacknowledged messages (measured: to
+a stopped subscriber it overwrote and went on). The subscribers count what is lost from the
+sequence numbers or stamps and say so. Best-effort subscribers (sensor tools) still match.
 
 Results (one message per run: RideQuality, RideDiagnostics) are reliable, keep-last 10 and
 transient-local: a tool that joins after a ride (a dashboard, ``ros2 topic echo`` started late) is
