@@ -42,3 +42,15 @@ def test_custom_yaml(tmp_path: Path) -> None:
     path.write_text('limits:\n  bogus: 1\n')
     with pytest.raises(ConfigError):
         get_preset(str(path))
+
+
+def test_the_text_report_gives_each_verdict_its_value_and_limit() -> None:
+    """(was: "oem_app: y.max_peak_to_peak  FAIL", with neither the value nor the limit)"""
+    from hsehv_analysis.iso.report import text_table
+
+    run = analyse(trip(seed=1).recording, AnalysisOptions(limits='oem_app'))[0]
+    text = text_table([run])
+    y = next(v for v in run.verdicts if v.metric == 'y.max_peak_to_peak')
+    row = next(ln for ln in text.splitlines() if 'oem_app: y.max_peak_to_peak' in ln)
+    verdict = 'pass' if y.passed else 'FAIL'
+    assert f'{verdict}: {y.value / MG:.2f} mg {"<=" if y.passed else ">"} 10 mg' in row, row

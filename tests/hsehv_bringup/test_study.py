@@ -84,6 +84,8 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
     assert ride['identified']['c_n_s_m'] == pytest.approx(KLK2.c, rel=0.25)
     assert '(a trade-off)' in ride['optimised']['message'] and 'NOT' not in ride['optimised']['message']
     t = ride['table']
+    # every joint the diagnosis found, before and after the change, is a joint of the rail
+    assert t['before']['joints_found_off_rail_m'] == [] and t['after']['joints_found_off_rail_m'] == []
     assert t['after']['y_max_pkpk_mg'] < t['before']['y_max_pkpk_mg']
     assert t['after_realigned']['y_max_pkpk_mg'] < t['after']['y_max_pkpk_mg']
     for fig in (

@@ -134,6 +134,9 @@ def test_cli_identify_json(tmp_path, capsys):
     )
     out = json.loads(capsys.readouterr().out)
     assert out['trusted'] is True
+    # the 1 mm section off line raises the measured peak above the random rail's: said, k unaffected
+    assert out['iso_max_pp_measured_m_s2'] > 1.25 * out['iso_max_pp_simulated_m_s2']
+    assert any('events the random rail does not hold' in w for w in out['warnings']), out['warnings']
     assert out['k_n_m'] == pytest.approx(KLK2.k, rel=0.05)
     assert out['modes'][0]['f_hz'] == pytest.approx(damped_modes(KLK2)[0].damped_hz, rel=0.03)
     assert out['rail']['model_psd_m2_per_cycle_per_m']
@@ -166,3 +169,24 @@ def test_cli_untrusted_result_exits_2_with_warnings(tmp_path, capsys):
     captured = capsys.readouterr()
     assert 'trusted        NO' in captured.out
     assert 'not trusted' in captured.err
+
+
+def test_a_random_rail_alone_gives_no_peak_warning(tmp_path):
+    """Without the section off line the measured and simulated peaks agree within ISO_GAP."""
+    rail = GuideRailProfile(roughness_scale=SCALE, joint_rms=0.1e-3, offset_sections=(), seed=4)
+    motion = JerkLimitedTrip(travel=500.0, speed=7.0, start_height=3.7)
+    ride = simulate_ride(KLK2, rail=rail, motion=motion, noise_rms=0.5e-3 * 9.80665, seed=4)
+    ident = identify(write_ride(ride, tmp_path / 'ride.csv'), **GEOM)
+    assert ident.trusted, ident.warnings
+    assert not any('ISO max pk-pk' in w for w in ident.warnings), ident.warnings
+
+
+@pytest.mark.parametrize(
+    ('measured', 'simulated', 'says'),
+    [(0.18, 0.118, 'above'), (0.118, 0.112, None), (0.08, 0.118, 'below'), (float('nan'), 0.1, None)],
+)
+def test_iso_gap_note(measured, simulated, says):
+    from hsehv_opt.identify.fit import iso_gap_note
+
+    note = iso_gap_note(measured, simulated)
+    assert (note is None) if says is None else (f'% {says} the identified car' in note)

@@ -494,18 +494,81 @@ def test_a_stopped_simulator_says_what_it_missed(start_node, rclpy_node):
     motion = dataclasses.replace(MOTION, travel=30.0)
     n = int(round(motion.duration / 1e-3)) + 1
     assert n > STREAM_DEPTH + 10  # one block per sample: more than the writer's history holds
-    params = ['motion.travel:=30.0', *TRIP[1:3], 'time_scale:=5.0', 'samples_per_message:=1']
+    params = ['motion.travel:=30.0', *TRIP[1:3], 'time_scale:=2.0', 'samples_per_message:=1']
     rail = start_node('hsehv_sim', 'rail_profile', *ros_args(*params, 'wait_for:=[shoe_excitation=2]'))
-    assert rclpy_node.spin_until(lambda: 'trip 1 (id' in rail.output(), 60), rail.output()
+    # stopped once the trip has begun (stopped before, it would match rail_profile's writer only
+    # after the trip, and a volatile reader is sent nothing written before it matched)
+    assert rclpy_node.spin_until(lambda: len(got) >= 1, 60), rail.output()
     sim.proc.send_signal(signal.SIGSTOP)
-    try:  # the whole trip goes out while the simulator is stopped: rail_profile is not held back
-        assert rclpy_node.spin_until(lambda: len(got) >= n, 60), f'{len(got)} of {n}\n{rail.output()}'
+    try:  # the rest of the trip goes out while the simulator is stopped: rail_profile is not held back
+        assert len(got) < n - STREAM_DEPTH - 10, 'stopped too late to overflow the history'
+        assert rclpy_node.spin_until(lambda: len(got) >= n, 120), f'{len(got)} of {n}\n{rail.output()}'
     finally:
         sim.proc.send_signal(signal.SIGCONT)
-    assert rclpy_node.spin_until(lambda: 'trip 1 done' in sim.output(), 60), sim.output()[-2000:]
+    assert 'trip 1 (id' in rail.output()
+    assert rclpy_node.spin_until(lambda: 'trip 1 done' in sim.output(), 120), sim.output()[-2000:]
     line = next(ln for ln in sim.output().splitlines() if 'trip 1 done' in ln)
     samples = int(line.split(' samples so far')[0].rsplit(' ', 1)[1])
     missing = int(line.split(' missing')[0].rsplit(' ', 1)[1])
     assert 0 < missing < n and samples == n - missing, line
     assert 'excitation samples missing' in sim.output()
     assert rail.proc.poll() is None and sim.proc.poll() is None
+
+
+def test_a_refused_publish_keeps_the_block_and_rail_profile_goes_on(ros_domain, capfd):
+    """A writer that refuses a block ("cannot publish data": its history full after its max blocking
+    time, seen with a simulator slower than time_scale) does not end rail_profile (was: the RCLError
+    out of the timer, the node dead mid-trip): the block is sent again on the next tick, every block
+    goes out once and in order, and the wait is said once."""
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.executors import SingleThreadedExecutor
+
+    from hsehv_sim.nodes.rail_profile import RailProfileNode
+
+    context = rclpy.context.Context()
+    rclpy.init(
+        context=context,
+        domain_id=ros_domain,
+        args=ros_args(
+            'motion.type:=constant',
+            'motion.speed:=7.0',
+            'motion.duration:=0.2',
+            'time_scale:=1000.0',
+            'wait_for:=[shoe_excitation=0]',
+        ),
+    )
+    executor = SingleThreadedExecutor(context=context)
+    node = RailProfileNode(context=context)
+    executor.add_node(node)
+    sent: list[int] = []
+    refusals = {'left': 5}
+
+    class Refusing:
+        """The node's publisher, refusing the eighth block five times."""
+
+        def __init__(self, real) -> None:
+            self.real = real
+
+        def __getattr__(self, name: str):
+            return getattr(self.real, name)
+
+        def publish(self, msg) -> None:
+            if len(sent) == 7 and refusals['left']:
+                refusals['left'] -= 1
+                raise RCLError('Failed to publish: cannot publish data')
+            sent.append(msg.first_sequence)
+
+    node.publisher = Refusing(node.publisher)
+    try:
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not (node.trip and node.trip['next'] >= node.trip['t'].size):
+            executor.spin_once(timeout_sec=0.01)
+        n = node.trip['t'].size
+        block = int(node.params['samples_per_message'])
+        assert sent == list(range(0, n, block)) and refusals['left'] == 0
+        err = capfd.readouterr().err
+        assert err.count('waiting') == 1 and 'cannot publish data' in err, err
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)

@@ -181,8 +181,30 @@ def run(client, out: Path, settings: dict) -> dict:
     return summary
 
 
+JOINT_MATCH_M = 0.5
+"""How close a joint the diagnosis found must lie to a joint of the simulated rail to be one [m]."""
+
+
+def joints_off_rail(found: list[float], true: np.ndarray, tol: float = JOINT_MATCH_M) -> list[float]:
+    """The heights in ``found`` [m] farther than ``tol`` from every height in ``true`` [m]: joints the
+    diagnosis reports where the rail has none."""
+    true = np.sort(np.asarray(true, dtype=float))
+    if true.size == 0:
+        return list(found)
+    out = []
+    for h in found:
+        i = int(np.searchsorted(true, h))
+        near = min(abs(h - true[j]) for j in (i - 1, i) if 0 <= j < true.size)
+        if near > tol:
+            out.append(h)
+    return out
+
+
 def _summary(cfg, rail, car0, car1, before_rq, after_rq, before_lift, after_lift, ident, res, big) -> dict:
+    true_joints = rail.joints(0.0, float(cfg['travel']) + car0.l2 + 10.0)[0]
+
     def side(car, rq, lift):
+        found = [round(j.height_m + car0.l2, 3) for j in lift.joints]
         return {
             'k_n_m': car.k,
             'c_n_s_m': car.c,
@@ -190,7 +212,8 @@ def _summary(cfg, rail, car0, car1, before_rq, after_rq, before_lift, after_lift
             'y_max_pkpk_mg': max(r.y.max_peak_to_peak for r in rq) / MG,
             'y_a95_mg': max(r.y.a95_peak_to_peak for r in rq) / MG,
             'runs': len(rq),
-            'joints_found_m': [round(j.height_m + car0.l2, 3) for j in lift.joints],
+            'joints_found_m': found,
+            'joints_found_off_rail_m': joints_off_rail(found, true_joints),
         }
 
     n_tab = np.geomspace(0.1, 2.0, 12)
@@ -332,6 +355,28 @@ def _figures(
     return paths
 
 
+def _joints_line(before: dict, after: dict, rail: dict) -> str:
+    """What the joints found are: all at joints of the rail, or which are not."""
+    off = {
+        name: side.get('joints_found_off_rail_m', []) for name, side in (('before', before), ('after', after))
+    }
+    head = (
+        f'The rail has a joint every {rail["joint_spacing_m"]:g} m; the diagnosis lists those whose jolts '
+        'stand out of the noise in both directions, so a changed guide changes how many it finds. '
+    )
+    if not any(off.values()):
+        return head + f'Every joint found lies within {JOINT_MATCH_M:g} m of a joint of the rail.'
+    return (
+        head
+        + '; '.join(
+            f'{name}: {len(h)} found more than {JOINT_MATCH_M:g} m from any joint of the rail ({h} m)'
+            for name, h in off.items()
+            if h
+        )
+        + '.'
+    )
+
+
 def report_section(summary: dict) -> str:
     """Markdown section of the ride case for report.md."""
     t = summary['table']
@@ -375,6 +420,8 @@ def report_section(summary: dict) -> str:
             f'| rail joints found by height (diagnosis) [m] | {b["joints_found_m"]} | '
             f'{a["joints_found_m"]} | |'
         ),
+        '',
+        _joints_line(b, a, r),
         '',
         f'Identification: {i["message"]}. Modes {", ".join(f"{f:.3f} Hz" for f in i["modes_hz"])}.',
         '',

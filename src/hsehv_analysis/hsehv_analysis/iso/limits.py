@@ -57,6 +57,17 @@ class Verdict:
     value: float
     limit: float
     passed: bool
+    unit: str = 'm/s^2'
+    """The preset's unit of this limit, for display (value and limit are SI)."""
+
+    def describe(self) -> str:
+        """``pass: 8.47 mg <= 10 mg`` or ``FAIL: 12.90 mg > 10 mg``, in the preset's unit."""
+        scale = UNITS.get(self.unit, 1.0)
+        shown = {'dBA': 'dB(A)'}.get(self.unit, self.unit)
+        return (
+            f'{"pass" if self.passed else "FAIL"}: {self.value / scale:.2f} {shown} '
+            f'{"<=" if self.passed else ">"} {self.limit / scale:g} {shown}'
+        )
 
 
 def default_limits_file() -> Path:
@@ -128,5 +139,5 @@ def evaluate(preset: LimitPreset, metrics: dict[str, float]) -> list[Verdict]:
     for lim in preset.limits:
         value = metrics.get(lim.metric, math.nan)
         if math.isfinite(value):
-            out.append(Verdict(lim.metric, value, lim.value, value <= lim.value))
+            out.append(Verdict(lim.metric, value, lim.value, value <= lim.value, lim.unit))
     return out

@@ -156,7 +156,7 @@ def metric_rows(run: RunResult) -> list[tuple[str, str]]:
             lost = f'; {run.samples_missing} of {run.samples_expected} samples missing'
         rows.append(('Complete', f'no (see the warnings{lost})'))
     for v in run.verdicts:
-        rows.append((f'{run.limit_preset}: {v.metric}', 'pass' if v.passed else 'FAIL'))
+        rows.append((f'{run.limit_preset}: {v.metric}', v.describe()))
     return rows
 
 

@@ -46,6 +46,7 @@ from hsehv_core.text import one_line
 from hsehv_ros.entry import run, trace
 from hsehv_ros.parameters import ParameterError, Parameters, Spec
 from hsehv_ros.paths import PathRefused, check_readable
+from hsehv_ros.publishing import publish_waiting
 from hsehv_ros.qos import RELIABILITY, RESULT_QOS, stream_qos
 from hsehv_ros.stamps import from_ns
 
@@ -514,7 +515,7 @@ class Analyser(Node):
                     f'active guide: at least {missing} samples of this trip got no answer from the guide '
                     'controller (zero force held; the car rode passive there): not the active ride'
                 )
-            self.pub.publish(out)
+            publish_waiting(self.pub, out, context=self.context, logger=self.get_logger())
             if self.diagnosis is not None:
                 self.diagnosis.submit(result)
             self.runs += 1

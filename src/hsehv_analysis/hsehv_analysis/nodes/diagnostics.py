@@ -17,6 +17,7 @@ from hsehv_msgs.msg import RideDiagnostics
 
 from hsehv_analysis.diagnosis.diagnose import DiagnosisOptions, RunDiagnostics, diagnose_run
 from hsehv_analysis.iso.analysis import RunResult
+from hsehv_ros.publishing import publish_waiting
 from hsehv_ros.qos import RESULT_QOS
 from hsehv_ros.stamps import from_ns
 
@@ -86,7 +87,7 @@ class DiagnosisPublisher:
             msg = diagnose_to_msg(run, self.options)
             if source:
                 msg.source = source
-            self.pub.publish(msg)
+            publish_waiting(self.pub, msg, context=self.node.context, logger=self.node.get_logger())
             with self.lock:
                 self.published += 1
         except Exception as err:  # a failed diagnosis is logged, the node keeps running

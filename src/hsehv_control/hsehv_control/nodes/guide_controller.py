@@ -35,6 +35,7 @@ from hsehv_ros.entry import run
 from hsehv_ros.lockstep import FORCE_TOPIC, LOCKSTEP_QOS, SENSORS_TOPIC, DirectSubscription
 from hsehv_ros.parameters import Parameters, Spec
 from hsehv_ros.paths import check_readable
+from hsehv_ros.publishing import publish_waiting
 from hsehv_sim.active.actuator import FORCE_LIMIT_RANGE
 from hsehv_sim.active.sensors import SensorReading
 from hsehv_sim.car import CarParameters, car_range
@@ -270,7 +271,7 @@ class GuideControllerNode(Node):
         out.header = msg.header
         out.sequence = seq
         out.force = force
-        self.publisher.publish(out)
+        publish_waiting(self.publisher, out, context=self.context, logger=self.get_logger())
         self.stats['answered'] += 1
 
     def close(self) -> None:

@@ -243,6 +243,9 @@ def identify(
 
     # 6. fit: simulate the identified car over rails drawn from the identified PSD
     _simulated_fit(ident, options)
+    gap = iso_gap_note(ident.iso_max_pp_measured, ident.iso_max_pp_simulated)
+    if gap:
+        ident.warnings.append(gap)
     if not ident.fit >= options.min_fit:
         ident.warnings.append(
             f'the simulated spectrum reproduces the measured one poorly (R^2 {ident.fit:.2f} '
@@ -250,6 +253,37 @@ def identify(
         )
         ident.trusted = False
     return ident
+
+
+ISO_GAP = 0.25
+"""Relative difference of the measured ISO max pk-pk from the simulated one (the identified car over
+rails drawn from the identified PSD) beyond which the result says so [1]. Measured on simulated
+500 m rides: 0.92-1.10 over a random rail with joints, 1.52 with a 1 mm section off line."""
+
+
+def iso_gap_note(measured: float, simulated: float) -> str | None:
+    """The warning for a measured ISO max pk-pk (y) [m/s^2] far from the ``simulated`` one, else None.
+
+    Well above: events the random rail does not hold (a step, a section off line, a knock) set the
+    measured peak. Well below: the identified rail is rougher than the rail ridden. k and c come from
+    the spectra's shape, not from that peak.
+    """
+    if not (measured > 0 and simulated > 0 and math.isfinite(measured) and math.isfinite(simulated)):
+        return None
+    ratio = measured / simulated
+    head = f'ISO max pk-pk (y) measured {measured:.4f} m/s^2, {abs(ratio - 1):.0%} '
+    tail = f'the identified car over the identified random rail ({simulated:.4f} m/s^2): '
+    if ratio > 1 + ISO_GAP:
+        return (
+            head + 'above ' + tail + 'events the random rail does not hold (a step, a section off line, a '
+            'knock) set the measured peak (--diagnose locates them); k and c are not affected'
+        )
+    if ratio < 1 / (1 + ISO_GAP):
+        return (
+            head + 'below ' + tail + 'the identified rail is rougher than the rail ridden; designs optimised '
+            'over it are judged on too rough a rail'
+        )
+    return None
 
 
 def _simulated_fit(ident: Identification, options: IdentifyOptions) -> None:

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 from hsehv_msgs.msg import ShoeExcitation
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -442,7 +443,18 @@ class RailProfileNode(Node):
             end = min(n, trip['next'] + block)
             if end < n and (end - 1) * trip['dt'] > due:
                 break  # the block's last sample is not due yet
-            self.publisher.publish(self._message(trip, trip['next'], end, n))
+            try:
+                self.publisher.publish(self._message(trip, trip['next'], end, n))
+            except _rclpy.RCLError as exc:
+                # the writer refused the block (its history full of unacknowledged blocks after its
+                # max blocking time: a subscriber behind): keep it for the next tick, never skip it
+                if not trip.get('refused'):
+                    trip['refused'] = True
+                    self.get_logger().warning(
+                        f'shoe_excitation: block at sample {trip["next"]} of trip {self.trip_number} '
+                        f'refused ({one_line(exc)}): a subscriber is behind; waiting for it'
+                    )
+                return
             trip['next'] = end
 
     def _message(self, trip: dict, first: int, end: int, n: int) -> ShoeExcitation:

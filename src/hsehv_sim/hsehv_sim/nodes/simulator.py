@@ -45,6 +45,7 @@ from hsehv_ros.entry import run
 from hsehv_ros.graph import PublisherWatch
 from hsehv_ros.lockstep import FORCE_TOPIC, LOCKSTEP_QOS, SENSORS_TOPIC, DirectSubscription
 from hsehv_ros.parameters import Parameters, Spec
+from hsehv_ros.publishing import publish_waiting
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns, to_ns
 
@@ -311,7 +312,7 @@ class SimulatorNode(Node):
         st.dt = self.dt
         st.floor_point_offset = self.floor_point
         st.trip_end = True
-        self.state_pub.publish(st)
+        self._send(self.state_pub, st)
 
     def _on_excitation(self, msg: ShoeExcitation) -> None:
         self._excitation(msg)
@@ -457,7 +458,7 @@ class SimulatorNode(Node):
         ask.ay = reading.ay
         ask.atheta = reading.atheta
         ask.gap = reading.gap
-        self.sensors_pub.publish(ask)
+        self._send(self.sensors_pub, ask)
         self._publish_imus()  # while the controller works out its answer
         sec, nsec = ask.header.stamp.sec, ask.header.stamp.nanosec
         take = self.force_sub.take_within
@@ -537,7 +538,7 @@ class SimulatorNode(Node):
         st.active = True
         st.force = force.ravel()
         st.force_missing = sum(1 for m in meta if m[4])
-        self.state_pub.publish(st)
+        self._send(self.state_pub, st)
         self.rows_out = end
 
     def _publish_imus(self) -> None:
@@ -560,8 +561,12 @@ class SimulatorNode(Node):
             imu.angular_velocity.x = float(row[5][3])
             imu.linear_acceleration.y = floor
             imu.linear_acceleration.z = m[3]
-            self.imu_pub.publish(imu)
+            self._send(self.imu_pub, imu)
         self.imu_out = end
+
+    def _send(self, publisher, msg) -> None:
+        """Publish, waiting while the writer refuses (a subscriber behind: hsehv_ros.publishing)."""
+        publish_waiting(publisher, msg, context=self.context, logger=self.get_logger())
 
     def _reject(self, msg: ShoeExcitation, reason: str) -> None:
         self.stats['rejected'] += 1
@@ -581,7 +586,7 @@ class SimulatorNode(Node):
             imu.angular_velocity.x = float(z[i, 3])  # rotation of the car in the y-z plane [rad/s]
             imu.linear_acceleration.y = float(floor_acc[i])
             imu.linear_acceleration.z = float(msg.car_acceleration[i])
-            self.imu_pub.publish(imu)
+            self._send(self.imu_pub, imu)
         self.next_stamp_ns = t0_ns + int(round(floor_acc.size * dt_ns))
         st = CarState()
         st.header = msg.header
@@ -600,7 +605,7 @@ class SimulatorNode(Node):
         st.car_speed = msg.car_speed
         st.car_acceleration = msg.car_acceleration
         st.trip_end = msg.trip_end
-        self.state_pub.publish(st)
+        self._send(self.state_pub, st)
         if msg.trip_end:
             self._trip_done(msg)
 
