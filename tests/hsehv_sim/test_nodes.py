@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import signal
 import time
@@ -426,28 +427,25 @@ def test_restarted_rail_profile_is_not_a_second_publisher(start_node, rclpy_node
         assert 'publishers on /shoe_excitation' not in node.output(), node.output()
 
 
-def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
-    """A rail_profile whose trip is all published (no repeat) stops its 5 ms publishing tick (idle,
-    it spun about 15 % of a core at time_scale 1000 and took that from the active guide's lockstep
-    loop); ~/start_trip and a change to repeat:=true start it again."""
+SHORT_TRIP = (
+    'motion.type:=constant',
+    'motion.speed:=7.0',
+    'motion.duration:=0.2',
+    'time_scale:=1000.0',
+    'wait_for:=[shoe_excitation=0]',
+)
+"""A 0.2 s trip at once, waiting for nobody: for rail_profile run in this process."""
+
+
+@contextlib.contextmanager
+def rail_profile_here(ros_domain: int, *params: str):
+    """(node, executor, spin_until) of a rail_profile made in this process, with its own context."""
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter as RclpyParameter
 
     from hsehv_sim.nodes.rail_profile import RailProfileNode
 
     context = rclpy.context.Context()
-    rclpy.init(
-        context=context,
-        domain_id=ros_domain,
-        args=ros_args(
-            'motion.type:=constant',
-            'motion.speed:=7.0',
-            'motion.duration:=0.2',
-            'time_scale:=1000.0',
-            'wait_for:=[shoe_excitation=0]',
-            'pause:=0.0',
-        ),
-    )
+    rclpy.init(context=context, domain_id=ros_domain, args=ros_args(*SHORT_TRIP, *params))
     executor = SingleThreadedExecutor(context=context)
     node = RailProfileNode(context=context)
     executor.add_node(node)
@@ -458,10 +456,25 @@ def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
             executor.spin_once(timeout_sec=0.01)
         return predicate()
 
-    def sent() -> bool:
-        return node.trip is not None and node.trip['next'] >= node.trip['t'].size
-
     try:
+        yield node, spin_until
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
+    """A rail_profile whose trip is all published (no repeat) stops its 5 ms publishing tick (idle,
+    it spun about 15 % of a core at time_scale 1000 and took that from the active guide's lockstep
+    loop); ~/start_trip and a change to repeat:=true start it again."""
+    from rclpy.parameter import Parameter as RclpyParameter
+
+    with rail_profile_here(ros_domain, 'pause:=0.0') as (node, spin_until):
+
+        def sent() -> bool:
+            return node.trip is not None and node.trip['next'] >= node.trip['t'].size
+
         assert spin_until(lambda: node.trip_number == 1 and sent())
         assert spin_until(node.timer.is_canceled, 5.0), 'the tick still runs with nothing to publish'
         response = node._on_start_trip(Trigger.Request(), Trigger.Response())
@@ -471,10 +484,6 @@ def test_idle_rail_profile_stops_its_tick_until_the_next_trip(ros_domain):
         assert spin_until(node.timer.is_canceled, 5.0)
         assert node.set_parameters([RclpyParameter('repeat', value=True)])[0].successful
         assert spin_until(lambda: node.trip_number >= 3), 'repeat:=true did not start the next trip'
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
 
 
 def test_a_stopped_simulator_says_what_it_missed(start_node, rclpy_node):
@@ -520,26 +529,8 @@ def test_a_refused_publish_keeps_the_block_and_rail_profile_goes_on(ros_domain, 
     time, seen with a simulator slower than time_scale) does not end rail_profile (was: the RCLError
     out of the timer, the node dead mid-trip): the block is sent again on the next tick, every block
     goes out once and in order, and the wait is said once."""
-    from rclpy._rclpy_pybind11 import RCLError
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-    from hsehv_sim.nodes.rail_profile import RailProfileNode
-
-    context = rclpy.context.Context()
-    rclpy.init(
-        context=context,
-        domain_id=ros_domain,
-        args=ros_args(
-            'motion.type:=constant',
-            'motion.speed:=7.0',
-            'motion.duration:=0.2',
-            'time_scale:=1000.0',
-            'wait_for:=[shoe_excitation=0]',
-        ),
-    )
-    executor = SingleThreadedExecutor(context=context)
-    node = RailProfileNode(context=context)
-    executor.add_node(node)
     sent: list[int] = []
     refusals = {'left': 5}
 
@@ -555,20 +546,13 @@ def test_a_refused_publish_keeps_the_block_and_rail_profile_goes_on(ros_domain, 
         def publish(self, msg) -> None:
             if len(sent) == 7 and refusals['left']:
                 refusals['left'] -= 1
-                raise RCLError('Failed to publish: cannot publish data')
+                raise _rclpy.RCLError('Failed to publish: cannot publish data')
             sent.append(msg.first_sequence)
 
-    node.publisher = Refusing(node.publisher)
-    try:
-        end = time.monotonic() + 30.0
-        while time.monotonic() < end and not (node.trip and node.trip['next'] >= node.trip['t'].size):
-            executor.spin_once(timeout_sec=0.01)
-        n = node.trip['t'].size
-        block = int(node.params['samples_per_message'])
+    with rail_profile_here(ros_domain) as (node, spin_until):
+        node.publisher = Refusing(node.publisher)
+        assert spin_until(lambda: node.trip is not None and node.trip['next'] >= node.trip['t'].size)
+        n, block = node.trip['t'].size, int(node.params['samples_per_message'])
         assert sent == list(range(0, n, block)) and refusals['left'] == 0
-        err = capfd.readouterr().err
-        assert err.count('waiting') == 1 and 'cannot publish data' in err, err
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+    err = capfd.readouterr().err
+    assert err.count('waiting') == 1 and 'cannot publish data' in err, err
