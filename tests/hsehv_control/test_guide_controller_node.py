@@ -202,7 +202,9 @@ def test_controller_killed_mid_trip_leaves_a_passive_car_and_a_warning(start_nod
     rclpy_node.create_subscription(RideQuality, 'ride_quality', quality.append, 10)
     sim = start_node('hsehv_sim', 'simulator', *plant_params('answer_timeout:=0.4'))
     ctl = start_node('hsehv_control', 'guide_controller')
-    ana = start_node('hsehv_analysis', 'analyser', *ros_args('guide_state_topic:=car/state'))
+    # the answer timeouts after the kill pause car/imu; on a loaded machine longer than the
+    # analyser's default silence (2 s), which then cut the run before the warning's trip ended
+    ana = start_node('hsehv_analysis', 'analyser', *ros_args('guide_state_topic:=car/state', 'timeout:=60.0'))
     rail = start_node(
         'hsehv_sim',
         'rail_profile',
