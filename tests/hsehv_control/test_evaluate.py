@@ -131,3 +131,13 @@ def test_issue_bar_on_a_plant_it_has_never_seen(controller):
     assert ev.pkpk_reduction >= 0.60
     assert np.max(ev.active.force_peak) <= 300.0 and ev.active.command_peak <= 300.0
     assert ev.active_ride.missing == 0
+
+
+def test_text_output_names_the_cars_in_units() -> None:
+    """(was: "lqr on {'m': 1535.0, 'J': 8090.0, ...} designed for {...}", two Python dicts)"""
+    done = run_module('hsehv_control', 'evaluate', '--travel', TRAVEL)
+    assert done.returncode == 0, done.stderr
+    first = done.stdout.splitlines()[0]
+    assert '{' not in first, first
+    assert first.startswith('lqr on the car m 1535 kg, J 8090 kg m^2, k 100000 N/m, c 1000 N s/m'), first
+    assert 'l1 2.8 m, l2 3.7 m' in first and 'designed for' in first

@@ -216,7 +216,9 @@ def _evaluate(args) -> int:
         print(json.dumps(jsonable(tagged(CONTROL_EVALUATE, out)), indent=2))
         return 0
     pa, ac = ev.passive, ev.active
-    print(f'{args.controller} on {kw["plant"].as_dict()} designed for {kw["car"].as_dict()}')
+    plant, car = kw['plant'], kw['car']
+    design = 'the same car' if car == plant else f'the car {_car_text(car)}'
+    print(f'{args.controller} on the car {_car_text(plant)}; designed for {design}')
     print(
         f'  {args.rail} rail seed {args.rail_seed}, {kw["speed"]:g} m/s over {kw["travel"]:g} m, '
         f'actuator {kw["delay_s"]:g} s / {kw["bandwidth_hz"]:g} Hz / {kw["force_limit"]:g} N'
@@ -234,6 +236,15 @@ def _evaluate(args) -> int:
     for note in ev.notes:
         print(f'  note: {note}')
     return 0
+
+
+def _car_text(car) -> str:
+    """``m 1535 kg, J 8090 kg m^2, k 100000 N/m, c 1000 N s/m, l1 2.8 m, l2 3.7 m`` (+ load if any)."""
+    text = (
+        f'm {car.m:g} kg, J {car.J:g} kg m^2, k {car.k:g} N/m, c {car.c:g} N s/m, l1 {car.l1:g} m, '
+        f'l2 {car.l2:g} m'
+    )
+    return text + (f', load {car.load:g} kg' if car.load else '')
 
 
 def add_tune_parser(sub) -> None:
