@@ -43,15 +43,32 @@ class Context:
         return self.left >= 0
 
 
+class Node:
+    """What publish_waiting reads of a node, counting how often (never while the writer takes)."""
+
+    def __init__(self, log: Log, context: Context) -> None:
+        self.log, self._context, self.reads = log, context, 0
+
+    def get_logger(self) -> Log:
+        self.reads += 1
+        return self.log
+
+    @property
+    def context(self) -> Context:
+        self.reads += 1
+        return self._context
+
+
 def test_taken_at_once_says_nothing() -> None:
     w, log = Writer(0), Log()
-    assert publish_waiting(w, 'm', context=Context(), logger=log)
-    assert w.sent == ['m'] and log.lines == []
+    node = Node(log, Context())
+    assert publish_waiting(w, 'm', node=node)
+    assert w.sent == ['m'] and log.lines == [] and node.reads == 0  # nothing more on the hot path
 
 
 def test_refused_then_taken_once_and_the_wait_said_once() -> None:
     w, log = Writer(5), Log()
-    assert publish_waiting(w, 'm', context=Context(), logger=log)
+    assert publish_waiting(w, 'm', node=Node(log, Context()))
     assert w.sent == ['m']
     assert [kind for kind, _ in log.lines] == ['warning', 'info']
     assert '/car/imu' in log.lines[0][1] and 'cannot publish data' in log.lines[0][1]
@@ -59,7 +76,7 @@ def test_refused_then_taken_once_and_the_wait_said_once() -> None:
 
 def test_a_stop_ends_the_wait_without_sending() -> None:
     w, log = Writer(10**6), Log()
-    assert not publish_waiting(w, 'm', context=Context(ok_for=3), logger=log)
+    assert not publish_waiting(w, 'm', node=Node(log, Context(ok_for=3)))
     assert w.sent == [] and len(log.lines) == 1
 
 
@@ -69,4 +86,4 @@ def test_other_errors_are_not_swallowed() -> None:
             raise TypeError('not a message')
 
     with pytest.raises(TypeError):
-        publish_waiting(Broken(0), 'm', context=Context(), logger=Log())
+        publish_waiting(Broken(0), 'm', node=Node(Log(), Context()))

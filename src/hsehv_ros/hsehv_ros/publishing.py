@@ -20,15 +20,15 @@ RETRY_S = 0.01
 """Pause between two tries [s] (each try itself may block for the writer's max blocking time)."""
 
 
-def publish_waiting(publisher: Any, msg: Any, *, context: Any, logger: Any) -> bool:
-    """Publish ``msg``, trying again while the writer refuses it; False only if ``context`` shut down
-    before it was taken (the message is then not sent).
+def publish_waiting(publisher: Any, msg: Any, *, node: Any) -> bool:
+    """Publish ``msg``, trying again while the writer refuses it; False only if ``node``'s context
+    shut down before it was taken (the message is then not sent).
 
     Args:
         publisher: An rclpy publisher.
         msg: The message.
-        context: The node's context (``node.context``).
-        logger: The node's logger: one warning when a wait starts, one line when it ends.
+        node: Its node: its context ends the wait, its logger says once that it waits and when it
+            ended. Neither is touched while the writer takes the message (the per-sample path).
 
     """
     try:
@@ -38,6 +38,7 @@ def publish_waiting(publisher: Any, msg: Any, *, context: Any, logger: Any) -> b
         first = exc
     start = time.monotonic()
     topic = getattr(publisher, 'topic_name', '?')
+    logger, context = node.get_logger(), node.context
     logger.warning(f'{topic}: publish refused ({one_line(first)}): a subscriber is behind; waiting for it')
     while context.ok():
         time.sleep(RETRY_S)

@@ -515,7 +515,7 @@ class Analyser(Node):
                     f'active guide: at least {missing} samples of this trip got no answer from the guide '
                     'controller (zero force held; the car rode passive there): not the active ride'
                 )
-            publish_waiting(self.pub, out, context=self.context, logger=self.get_logger())
+            publish_waiting(self.pub, out, node=self)
             if self.diagnosis is not None:
                 self.diagnosis.submit(result)
             self.runs += 1

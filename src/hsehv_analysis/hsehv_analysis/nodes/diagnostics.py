@@ -87,7 +87,7 @@ class DiagnosisPublisher:
             msg = diagnose_to_msg(run, self.options)
             if source:
                 msg.source = source
-            publish_waiting(self.pub, msg, context=self.node.context, logger=self.node.get_logger())
+            publish_waiting(self.pub, msg, node=self.node)
             with self.lock:
                 self.published += 1
         except Exception as err:  # a failed diagnosis is logged, the node keeps running

@@ -271,7 +271,7 @@ class GuideControllerNode(Node):
         out.header = msg.header
         out.sequence = seq
         out.force = force
-        publish_waiting(self.publisher, out, context=self.context, logger=self.get_logger())
+        publish_waiting(self.publisher, out, node=self)
         self.stats['answered'] += 1
 
     def close(self) -> None:

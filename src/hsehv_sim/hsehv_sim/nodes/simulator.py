@@ -566,7 +566,7 @@ class SimulatorNode(Node):
 
     def _send(self, publisher, msg) -> None:
         """Publish, waiting while the writer refuses (a subscriber behind: hsehv_ros.publishing)."""
-        publish_waiting(publisher, msg, context=self.context, logger=self.get_logger())
+        publish_waiting(publisher, msg, node=self)
 
     def _reject(self, msg: ShoeExcitation, reason: str) -> None:
         self.stats['rejected'] += 1
