@@ -135,6 +135,43 @@ def test_plot_panels_share_the_time_axis(tmp_path: Path, monkeypatch: pytest.Mon
     assert all(lim == pytest.approx(lims[0]) for lim in lims), lims
 
 
+def test_plot_table_stays_on_the_page_with_verdicts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The real EVA-625 run with sound and a limit preset: every row of the figure's table, the last
+    verdict included, lies inside the page (was: the table ran off the bottom, lpa_max cut)."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    from matplotlib.figure import Figure
+    from matplotlib.table import Table
+
+    from hsehv_analysis.iso.report import metric_rows, plot_run
+    from hsehv_analysis.recordings.eva import read_evimp1
+
+    eva = REPO.parent / 'shared' / 'data' / 'eva' / '2024F1447R01.txt'
+    if not eva.is_file():
+        pytest.skip(f'golden EVA file absent: {eva}')
+    seen = []
+    orig = Figure.savefig
+
+    def capture(self, *a, **kw):
+        self.canvas.draw()
+        page = self.bbox
+        table = next(c for ax in self.axes for c in ax.get_children() if isinstance(c, Table))
+        cells = table.get_celld()
+        rows = max(r for r, _ in cells) + 1
+        boxes = [cell.get_window_extent(self.canvas.get_renderer()) for cell in cells.values()]
+        seen.append((rows, min(b.y0 for b in boxes) - page.y0, page.y1 - max(b.y1 for b in boxes)))
+        return orig(self, *a, **kw)
+
+    monkeypatch.setattr(Figure, 'savefig', capture)
+    run = analyse(read_evimp1(eva), AnalysisOptions(keep_traces=True, limits='oem_app'))[0]
+    assert run.verdicts and run.sound is not None
+    plot_run(run, tmp_path)
+    rows, below, above = seen[0]
+    assert rows == len(metric_rows(run))
+    assert below >= 0 and above >= 0, (rows, below, above)
+
+
 @pytest.fixture(scope='module')
 def good(tmp_path_factory: pytest.TempPathFactory) -> Path:
     p = tmp_path_factory.mktemp('hostile') / 'good.txt'

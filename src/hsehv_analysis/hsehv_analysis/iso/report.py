@@ -195,8 +195,10 @@ def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[P
         msg = 'run has no traces; analyse with keep_traces=True'
         raise ValueError(msg)
     directory = check_output_dir(directory)
+    rows = metric_rows(run)
     fig = plt.figure(figsize=(8.27, 11.69))
-    grid = fig.add_gridspec(7, 1, height_ratios=[1, 1, 1, 1, 1, 1, 1.6], hspace=0.45)
+    # the table's panel grows with its rows (verdicts, sound, sensitivity) and the table fills it
+    grid = fig.add_gridspec(7, 1, height_ratios=[1, 1, 1, 1, 1, 1, max(1.6, 0.19 * len(rows))], hspace=0.45)
     b = run.boundaries
     axes = [fig.add_subplot(grid[0, 0])]
     axes += [fig.add_subplot(grid[i, 0], sharex=axes[0]) for i in range(1, 6)]
@@ -235,13 +237,11 @@ def plot_run(run: RunResult, directory: Path | str, stem: str = 'run') -> list[P
         ax.grid(alpha=0.3)
     tab = fig.add_subplot(grid[6, 0])
     tab.axis('off')
-    rows = metric_rows(run)
     table = tab.table(
-        cellText=[[a, v] for a, v in rows], colWidths=[0.55, 0.45], loc='upper center', cellLoc='left'
+        cellText=[[a, v] for a, v in rows], colWidths=[0.55, 0.45], bbox=[0, 0, 1, 1], cellLoc='left'
     )
     table.auto_set_font_size(False)
     table.set_fontsize(7)
-    table.scale(1, 1.1)
     fig.suptitle(
         f'Ride quality (ISO 18738-1 method, hsehv): {Path(run.source).name} run {run.index}', fontsize=10
     )
