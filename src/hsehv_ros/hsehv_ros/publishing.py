@@ -4,7 +4,9 @@ A reliable writer whose history is full of messages its subscribers have not ack
 ``publish()`` for its max blocking time and then refuses the message (Fast DDS: ``RCLError``
 "cannot publish data"). Raised out of a callback, that ends the node, and the message is lost.
 :func:`publish_waiting` tries again until the writer takes it, saying so once per wait; it gives up
-only when the node's context shuts down (a stop).
+only when the node's context shuts down (a stop). A timer that must not block (rail_profile) uses
+:func:`try_publish` and keeps the message for its next tick. The one place in hsehv that names
+rclpy's ``RCLError``.
 """
 
 from __future__ import annotations
@@ -20,6 +22,21 @@ RETRY_S = 0.01
 """Pause between two tries [s] (each try itself may block for the writer's max blocking time)."""
 
 
+def try_publish(publisher: Any, msg: Any) -> Exception | None:
+    """Publish ``msg`` once: None when the writer took it, else its refusal (the ``RCLError``)."""
+    try:
+        publisher.publish(msg)
+    except _rclpy.RCLError as exc:
+        return exc
+    return None
+
+
+def refused(publisher: Any, exc: Exception) -> str:
+    """The one line that says a publish was refused and the publisher waits."""
+    topic = getattr(publisher, 'topic_name', '?')
+    return f'{topic}: publish refused ({one_line(exc)}): a subscriber is behind; waiting for it'
+
+
 def publish_waiting(publisher: Any, msg: Any, *, node: Any) -> bool:
     """Publish ``msg``, trying again while the writer refuses it; False only if ``node``'s context
     shut down before it was taken (the message is then not sent).
@@ -31,24 +48,21 @@ def publish_waiting(publisher: Any, msg: Any, *, node: Any) -> bool:
             ended. Neither is touched while the writer takes the message (the per-sample path).
 
     """
-    try:
-        publisher.publish(msg)
+    first = try_publish(publisher, msg)
+    if first is None:
         return True
-    except _rclpy.RCLError as exc:
-        first = exc
     start = time.monotonic()
-    topic = getattr(publisher, 'topic_name', '?')
     logger, context = node.get_logger(), node.context
-    logger.warning(f'{topic}: publish refused ({one_line(first)}): a subscriber is behind; waiting for it')
+    logger.warning(refused(publisher, first))
     while context.ok():
         time.sleep(RETRY_S)
-        try:
-            publisher.publish(msg)
-        except _rclpy.RCLError:
-            continue
-        logger.info(f'{topic}: published again after {time.monotonic() - start:.2f} s of waiting')
-        return True
+        if try_publish(publisher, msg) is None:
+            logger.info(
+                f'{getattr(publisher, "topic_name", "?")}: published again after '
+                f'{time.monotonic() - start:.2f} s of waiting'
+            )
+            return True
     return False
 
 
-__all__ = ['RETRY_S', 'publish_waiting']
+__all__ = ['RETRY_S', 'publish_waiting', 'refused', 'try_publish']

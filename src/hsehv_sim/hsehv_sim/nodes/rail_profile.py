@@ -18,7 +18,6 @@ import time
 
 import numpy as np
 from hsehv_msgs.msg import ShoeExcitation
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -27,6 +26,7 @@ from hsehv_ros.entry import run
 from hsehv_ros.graph import PublisherWatch
 from hsehv_ros.parameters import Parameters, Spec, check_topic_name
 from hsehv_ros.paths import PathRefused, check_readable
+from hsehv_ros.publishing import refused, try_publish
 from hsehv_ros.qos import STREAM_QOS
 from hsehv_ros.stamps import from_ns
 
@@ -443,17 +443,13 @@ class RailProfileNode(Node):
             end = min(n, trip['next'] + block)
             if end < n and (end - 1) * trip['dt'] > due:
                 break  # the block's last sample is not due yet
-            try:
-                self.publisher.publish(self._message(trip, trip['next'], end, n))
-            except _rclpy.RCLError as exc:
-                # the writer refused the block (its history full of unacknowledged blocks after its
-                # max blocking time: a subscriber behind): keep it for the next tick, never skip it
+            exc = try_publish(self.publisher, self._message(trip, trip['next'], end, n))
+            if exc is not None:
+                # refused (the writer's history full of unacknowledged blocks: a subscriber behind):
+                # kept for the next tick, never skipped; said once a trip
                 if not trip.get('refused'):
                     trip['refused'] = True
-                    self.get_logger().warning(
-                        f'shoe_excitation: block at sample {trip["next"]} of trip {self.trip_number} '
-                        f'refused ({one_line(exc)}): a subscriber is behind; waiting for it'
-                    )
+                    self.get_logger().warning(f'{refused(self.publisher, exc)} (trip {self.trip_number})')
                 return
             trip['next'] = end
 

@@ -312,7 +312,7 @@ class SimulatorNode(Node):
         st.dt = self.dt
         st.floor_point_offset = self.floor_point
         st.trip_end = True
-        self._send(self.state_pub, st)
+        publish_waiting(self.state_pub, st, node=self)
 
     def _on_excitation(self, msg: ShoeExcitation) -> None:
         self._excitation(msg)
@@ -458,7 +458,7 @@ class SimulatorNode(Node):
         ask.ay = reading.ay
         ask.atheta = reading.atheta
         ask.gap = reading.gap
-        self._send(self.sensors_pub, ask)
+        publish_waiting(self.sensors_pub, ask, node=self)
         self._publish_imus()  # while the controller works out its answer
         sec, nsec = ask.header.stamp.sec, ask.header.stamp.nanosec
         take = self.force_sub.take_within
@@ -538,7 +538,7 @@ class SimulatorNode(Node):
         st.active = True
         st.force = force.ravel()
         st.force_missing = sum(1 for m in meta if m[4])
-        self._send(self.state_pub, st)
+        publish_waiting(self.state_pub, st, node=self)
         self.rows_out = end
 
     def _publish_imus(self) -> None:
@@ -561,12 +561,8 @@ class SimulatorNode(Node):
             imu.angular_velocity.x = float(row[5][3])
             imu.linear_acceleration.y = floor
             imu.linear_acceleration.z = m[3]
-            self._send(self.imu_pub, imu)
+            publish_waiting(self.imu_pub, imu, node=self)
         self.imu_out = end
-
-    def _send(self, publisher, msg) -> None:
-        """Publish, waiting while the writer refuses (a subscriber behind: hsehv_ros.publishing)."""
-        publish_waiting(publisher, msg, node=self)
 
     def _reject(self, msg: ShoeExcitation, reason: str) -> None:
         self.stats['rejected'] += 1
@@ -586,7 +582,7 @@ class SimulatorNode(Node):
             imu.angular_velocity.x = float(z[i, 3])  # rotation of the car in the y-z plane [rad/s]
             imu.linear_acceleration.y = float(floor_acc[i])
             imu.linear_acceleration.z = float(msg.car_acceleration[i])
-            self._send(self.imu_pub, imu)
+            publish_waiting(self.imu_pub, imu, node=self)
         self.next_stamp_ns = t0_ns + int(round(floor_acc.size * dt_ns))
         st = CarState()
         st.header = msg.header
@@ -605,7 +601,7 @@ class SimulatorNode(Node):
         st.car_speed = msg.car_speed
         st.car_acceleration = msg.car_acceleration
         st.trip_end = msg.trip_end
-        self._send(self.state_pub, st)
+        publish_waiting(self.state_pub, st, node=self)
         if msg.trip_end:
             self._trip_done(msg)
 
