@@ -177,13 +177,20 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     """``controller:=lqr`` as the launch file starts it: the whole trip rides the active guide, every
     sample answered, the analyser reports the run without an active-guide warning, and the recorder
     keeps the guide topics."""
-    from hsehv_msgs.msg import RideQuality
+    from hsehv_msgs.msg import CarState, RideQuality
     from rosbags.highlevel import AnyReader
 
     from hsehv_bringup.graph import Graph
+    from hsehv_ros.qos import STREAM_QOS
 
     results: list = []
+    ended: list = []
     rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
+    # The analyser reports the trip when the car has stopped; the simulator still rides the dwell
+    # after it. Stopping the graph then would cut every stream at a different sample.
+    rclpy_node.create_subscription(
+        CarState, '/car/state', lambda s: ended.append(s) if s.trip_end else None, STREAM_QOS
+    )
     args = {
         'time_scale': '20',
         'travel': '10',
@@ -197,7 +204,7 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     with Graph(log_dir=tmp_path / 'logs', env=ros_env_for) as graph:
         for exe in ('simulator', 'guide_controller', 'analyser', 'recorder', 'rail_profile'):
             graph.start_spec(nodes[exe])
-        assert rclpy_node.spin_until(lambda: results, 300.0), '\n'.join(
+        assert rclpy_node.spin_until(lambda: results and ended, 300.0), '\n'.join(
             n.log.read_text()[-1500:] for n in graph.nodes
         )
         left = graph.stop_all()
@@ -217,4 +224,6 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     assert blocks and all(s.active for s in blocks)
     assert sum(s.force_missing for s in blocks) == 0
     n = sum(len(s.trip_time) for s in blocks)
+    # the whole trip: the recorder subscribed before it started (rail_profile waited for it)
+    assert blocks[-1].trip_end and n == blocks[-1].trip_samples == ended[0].trip_samples
     assert topics['/guide/sensors'] == topics['/guide/force'] == n
