@@ -368,7 +368,12 @@ def test_cli_in_process_exit_codes(fleet_dir, tmp_path, capsys):
     args = [str(root / 'L001'), '--out', str(tmp_path / 'a.csv'), '--workers', '0', '--quiet']
     assert fleet.main(args) == 0
     out = capsys.readouterr().out
-    assert 'files      3 found' in out and 'runs       3 (0 incomplete)' in out
+    assert 'files      3 found' in out and 'runs       3 new (0 incomplete); 3 in the table' in out
+    # A re-run that has nothing to do says what the table holds, not "runs 0".
+    assert fleet.main(args) == 0
+    out = capsys.readouterr().out
+    assert 'files      3 found, 3 already done, 0 analysed' in out
+    assert 'runs       0 new (0 incomplete); 3 in the table' in out
     # A failed file in the table: exit 2, also when a re-run skips it.
     args = [
         str(root),
@@ -384,7 +389,11 @@ def test_cli_in_process_exit_codes(fleet_dir, tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'failures   4 files' in out and (tmp_path / 'r' / 'report.md').is_file()
     assert fleet.main(args) == 2
-    assert 'files      10 found, 10 already done' in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert 'files      10 found, 10 already done' in out
+    # why a re-run that analysed nothing still exits 2, and what to do about it
+    why = 'failures   0 files (0 killed workers); 4 in the table: exit 2 (--retry-failed tries them again)'
+    assert why in out
 
 
 # ---------------------------------------------------------------------------------------------

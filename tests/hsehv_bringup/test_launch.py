@@ -227,3 +227,22 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     # the whole trip: the recorder subscribed before it started (rail_profile waited for it)
     assert blocks[-1].trip_end and n == blocks[-1].trip_samples == ended[0].trip_samples
     assert topics['/guide/sensors'] == topics['/guide/force'] == n
+
+
+def test_the_readme_car_file_is_a_car_file_the_launch_reads(tmp_path):
+    """The README's "Your own car" block, as a user would save it: its values reach rail_profile's
+    shoes and the optimiser's car, the keys it leaves out keep the KLK2's."""
+    import yaml
+
+    readme = (REPO / 'README.md').read_text()
+    block = readme.split('**Your own car.**', 1)[1].split('```yaml\n', 1)[1].split('```', 1)[0]
+    car = tmp_path / 'my_car.yaml'
+    car.write_text(block)
+    values = yaml.safe_load(block)['simulator']['ros__parameters']
+    nodes = by_exe(plan({'car': str(car)}, default_car=DEFAULT_CAR))
+    rail, opt = merged(nodes['rail_profile']), merged(nodes['optimiser'])
+    assert (rail['shoe_l1'], rail['shoe_l2']) == (values['l1'], values['l2'])
+    car_on_optimiser = (opt['mass'], opt['inertia'], opt['lower_shoe_distance'])
+    assert car_on_optimiser == (values['m'], values['J'], values['l2'])
+    assert values != yaml.safe_load(DEFAULT_CAR.read_text())['simulator']['ros__parameters']
+    assert 'k' not in values  # left out: the simulator keeps its own

@@ -96,6 +96,7 @@ def run_fleet(
             write_table(rows, plan.table)
     journal_path.unlink(missing_ok=True)
     summary.failed_in_table = len({r['file'] for r in rows if r['status'] == 'failed'})
+    summary.runs_in_table = sum(1 for r in rows if r['status'] == 'ok')
     summary.wall_s = time.perf_counter() - t0
     return summary, rows
 

@@ -21,6 +21,9 @@ class FleetSummary:
     killed: int = 0
     """Of them, files that killed workers (KilledWorker)."""
     failed_in_table: int = 0
+    """Files whose row in the table says failed, from this run or an earlier one."""
+    runs_in_table: int = 0
+    """Runs the table holds, from this run and earlier ones."""
     wall_s: float = 0.0
     interrupted: bool = False
 
@@ -32,10 +35,14 @@ class FleetSummary:
                 f'files      {self.files} found, {self.skipped} already done, {self.analysed} analysed '
                 f'({rate:.1f} files/s)'
             ),
-            f'runs       {self.runs} ({self.incomplete_runs} incomplete)',
+            (
+                f'runs       {self.runs} new ({self.incomplete_runs} incomplete); '
+                f'{self.runs_in_table} in the table'
+            ),
             (
                 f'failures   {self.failed} files ({self.killed} killed workers); '
                 f'{self.failed_in_table} in the table'
+                + (': exit 2 (--retry-failed tries them again)' if self.failed_in_table else '')
             ),
             f'time       {self.wall_s:.1f} s',
         ]
