@@ -56,6 +56,8 @@ def test_study_end_to_end_twice(ros_env_for, tmp_path, executable):
         assert (out / 'figures' / fig).stat().st_size > 10_000
     report = (out / 'report.md').read_text()
     assert 'figures/pareto_front.png' in report and 'Table 4' in report
+    # the paper's "after" d1 is its surrogate's prediction, said beside its own simulated value
+    assert '0.184 (its surrogate; 0.179 simulated)' in report
     trips = summary['trips']
     b, a = trips['before'], trips['after']
     for row in (a, b):

@@ -556,3 +556,68 @@ def test_a_refused_publish_keeps_the_block_and_rail_profile_goes_on(ros_domain, 
         assert sent == list(range(0, n, block)) and refusals['left'] == 0
     err = capfd.readouterr().err
     assert err.count('waiting') == 1 and 'cannot publish data' in err, err
+
+
+def test_a_refused_publish_keeps_the_simulators_output_whole(ros_domain, capfd):
+    """The simulator's writers refusing (a subscriber behind, as in the rail_profile test above): the
+    node waits and sends the refused CarState and Imu once the writer takes them; every block of the
+    trip comes out once and in order, every sample's Imu once, and each wait is said once."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    from hsehv_sim.nodes.rail_profile import RailProfileNode
+    from hsehv_sim.nodes.simulator import SimulatorNode
+
+    states: list[tuple[int, int, bool]] = []
+    imus: list[int] = []
+    left = {'state': 3, 'imu': 4}
+
+    class Refusing:
+        """A node's publisher, refusing the fifth CarState three times and the 42nd Imu four times."""
+
+        def __init__(self, real, kind: str, at: int, out: list) -> None:
+            self.real, self.kind, self.at, self.out = real, kind, at, out
+
+        def __getattr__(self, name: str):
+            return getattr(self.real, name)
+
+        def publish(self, msg) -> None:
+            if len(self.out) == self.at and left[self.kind]:
+                left[self.kind] -= 1
+                raise _rclpy.RCLError('Failed to publish: cannot publish data')
+            if self.kind == 'state':
+                self.out.append((msg.first_sequence, len(msg.trip_time), msg.trip_end))
+            else:
+                self.out.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+            self.real.publish(msg)
+
+    context = rclpy.context.Context()
+    rclpy.init(
+        context=context, domain_id=ros_domain, args=ros_args(*SHORT_TRIP, 'wait_for:=[shoe_excitation=1]')
+    )
+    executor = SingleThreadedExecutor(context=context)
+    sim = SimulatorNode(context=context)
+    sim.state_pub = Refusing(sim.state_pub, 'state', 4, states)
+    sim.imu_pub = Refusing(sim.imu_pub, 'imu', 41, imus)
+    rail = RailProfileNode(context=context)
+    for node in (sim, rail):
+        executor.add_node(node)
+    try:
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and not (states and states[-1][2]):
+            executor.spin_once(timeout_sec=0.01)
+        n = rail.trip['t'].size
+    finally:
+        executor.shutdown()
+        for node in (rail, sim):
+            node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert states and states[-1][2], states
+    assert left == {'state': 0, 'imu': 0}
+    firsts = [f for f, _, _ in states]
+    assert firsts == sorted(set(firsts)) and firsts[0] == 0
+    assert all(f + k == g for (f, k, _), g in zip(states, firsts[1:], strict=False))
+    assert sum(k for _, k, _ in states) == n
+    assert len(imus) == n and len(set(imus)) == n and imus == sorted(imus)
+    err = capfd.readouterr().err
+    assert err.count('car/state: publish refused') == 1 and err.count('car/imu: publish refused') == 1, err

@@ -185,7 +185,8 @@ def write_outputs(
         f'| d1 = {objective} (the optimised objective, true model) [m/s^2] | {b["d1_m_s2"]:.4f} | '
         f'{a["d1_m_s2"]:.4f} | | |',
         f"| paper's d1: unweighted pk-pk, 10 s from rest, const. speed [m/s^2] | {b['d1_paper_pp_m_s2']:.4f} | "
-        f'{a["d1_paper_pp_m_s2"]:.4f} | {paper.PP_AT_7_M_S:.3f} | {p_opt["d1_surrogate"]:.3f} |',
+        f'{a["d1_paper_pp_m_s2"]:.4f} | {paper.PP_AT_7_M_S:.3f} (Fig 4d) | {p_opt["d1_surrogate"]:.3f} '
+        f'(its surrogate; {p_opt["d1_verified"]:.3f} simulated) |',
         f'| y unweighted max-min, constant-speed region of the trip [m/s^2] | {b["unweighted_pkpk_y_m_s2"]:.4f} | '
         f'{a["unweighted_pkpk_y_m_s2"]:.4f} | | |',
         f'| y ISO max pk-pk (Wd), from the bag [m/s^2] | {b["iso_max_pkpk_y_m_s2"]:.4f} | '

@@ -188,8 +188,8 @@ def car_from(values: dict) -> CarParameters:
 class SimulatorNode(Node):
     """Streams the excitation through :class:`hsehv_sim.pim.StreamingIntegrator`."""
 
-    def __init__(self):
-        super().__init__('simulator')
+    def __init__(self, **kwargs):
+        super().__init__('simulator', **kwargs)
         self.params = Parameters(
             self, SPECS, package='hsehv_sim', config_file='simulator.yaml', on_change=self._check
         )
