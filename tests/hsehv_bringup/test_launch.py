@@ -177,20 +177,13 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     """``controller:=lqr`` as the launch file starts it: the whole trip rides the active guide, every
     sample answered, the analyser reports the run without an active-guide warning, and the recorder
     keeps the guide topics."""
-    from hsehv_msgs.msg import CarState, RideQuality
+    from hsehv_msgs.msg import RideQuality
     from rosbags.highlevel import AnyReader
 
     from hsehv_bringup.graph import Graph
-    from hsehv_ros.qos import STREAM_QOS
 
     results: list = []
-    ended: list = []
     rclpy_node.create_subscription(RideQuality, '/ride_quality', results.append, 10)
-    # The analyser reports the trip when the car has stopped; the simulator still rides the dwell
-    # after it. Stopping the graph then would cut every stream at a different sample.
-    rclpy_node.create_subscription(
-        CarState, '/car/state', lambda s: ended.append(s) if s.trip_end else None, STREAM_QOS
-    )
     args = {
         'time_scale': '20',
         'travel': '10',
@@ -202,9 +195,15 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     }
     nodes = by_exe(plan(args, default_car=DEFAULT_CAR))
     with Graph(log_dir=tmp_path / 'logs', env=ros_env_for) as graph:
-        for exe in ('simulator', 'guide_controller', 'analyser', 'recorder', 'rail_profile'):
+        started = {exe: graph.start_spec(nodes[exe]) for exe in ('simulator', 'guide_controller', 'analyser')}
+        for exe in ('recorder', 'rail_profile'):
             graph.start_spec(nodes[exe])
-        assert rclpy_node.spin_until(lambda: results and ended, 300.0), '\n'.join(
+        # The analyser reports the trip once the car has stopped; the simulator still rides the dwell
+        # after it. Stopping the graph then would cut every stream at a different sample. (Not a
+        # car/state subscription of this test's: rail_profile's wait_for counts that topic's
+        # subscribers, and would start the trip before the recorder had subscribed.)
+        ended = lambda: 'trip 1 done:' in started['simulator'].output()  # after its last CarState
+        assert rclpy_node.spin_until(lambda: results and ended(), 300.0), '\n'.join(
             n.log.read_text()[-1500:] for n in graph.nodes
         )
         left = graph.stop_all()
@@ -225,7 +224,7 @@ def test_controller_lqr_launch_rides_active_and_the_analyser_has_no_guide_warnin
     assert sum(s.force_missing for s in blocks) == 0
     n = sum(len(s.trip_time) for s in blocks)
     # the whole trip: the recorder subscribed before it started (rail_profile waited for it)
-    assert blocks[-1].trip_end and n == blocks[-1].trip_samples == ended[0].trip_samples
+    assert blocks[-1].trip_end and n == blocks[-1].trip_samples
     assert topics['/guide/sensors'] == topics['/guide/force'] == n
 
 
