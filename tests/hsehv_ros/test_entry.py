@@ -38,6 +38,8 @@ class Busy(Node):
     def destroy_node(self):
         if '--stuck-teardown' in sys.argv:  # as a DDS participant destruction that never returns
             time.sleep(60.0)
+        if '--stuck-teardown-holding-the-gil' in sys.argv:  # as above, in C code that keeps the GIL
+            __import__('ctypes').PyDLL(None).sleep(60)
         if '--slow-teardown' in sys.argv:  # longer than the bound
             time.sleep(3.0)
         super().destroy_node()
@@ -114,6 +116,30 @@ def test_a_teardown_that_never_returns_is_bounded_after_close():
     assert 'closed' in out and 'DDS teardown not finished 1 s after the node closed' in err, err
     assert 'Traceback' not in err, err
     assert took < 10.0, took  # a bound, not the 60 s of the stuck call
+
+
+def test_a_teardown_stuck_holding_the_interpreter_lock_still_ends_with_0():
+    """The same deadlock inside a call that keeps the GIL (rclpy's destroy_node into rmw, seen 1 in
+    30 graph stops): no Python thread can run, so the watchdog is a POSIX timer whose thread calls
+    _exit(0) (was: faulthandler's fallback, exit code 1 and the stacks, a stop counted unclean)."""
+    proc = start('--stuck-teardown-holding-the-gil')
+    wait_ready(proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    out, err = proc.communicate(timeout=30)
+    took = time.monotonic() - t0
+    assert proc.returncode == 0, err
+    assert 'closed' in out, out
+    assert (
+        err.strip()
+        .splitlines()[-1]
+        .startswith(
+            'busy: DDS teardown blocked with the interpreter lock held 1.25 s after the node closed; ending '
+            'the process, nothing of the node is lost; exit status: '  # then strerror(0): "Success"
+        )
+    ), err
+    assert 'Traceback' not in err and 'most recent call first' not in err, err
+    assert took < 10.0, took
 
 
 def test_a_genuine_error_keeps_its_exit_code():

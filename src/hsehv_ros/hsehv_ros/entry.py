@@ -33,6 +33,7 @@ test that sent the signal can tell where the time of a stop went).
 
 from __future__ import annotations
 
+import ctypes
 import faulthandler
 import os
 import signal
@@ -68,12 +69,14 @@ done [s]. Fast DDS 3.2 can deadlock while a participant is destroyed and a peer 
 moment (seen 1 in 30 lockstep graph stops: the main thread in ``DomainParticipant::set_listener``
 under ``rmw_destroy_node``, a discovery thread in ``on_reader_discovery`` waiting for its lock; the
 class of eProsima/Fast-DDS#6193). Nothing the node owns is left then: the process says so in one
-line and ends with its exit code. Should the blocked call hold the interpreter's lock, the C-level
-fallback (faulthandler, :data:`FALLBACK_AFTER` later) ends it with exit code 1 and the stacks."""
+line and ends with its exit code. When the blocked call holds the interpreter's lock (rclpy's
+``destroy_node`` does not release it; seen 1 in 30 graph stops), no Python thread can run: a POSIX
+timer, whose thread needs no interpreter, says so and ends the process :data:`FALLBACK_AFTER` later
+(:class:`_ExitTimer`)."""
 
-FALLBACK_AFTER = 4.0
+FALLBACK_AFTER = 0.25
 """Seconds after :data:`TEARDOWN_LIMIT` at which a teardown blocked with the interpreter's lock held
-ends the process (exit code 1, the stacks on stderr)."""
+is ended from outside the interpreter (exit code 0, one line on stderr)."""
 _TRACE = os.environ.get('HSEHV_STOP_TRACE', '') == '1'
 
 
@@ -235,8 +238,8 @@ def _close(node: Node, executor: Executor | None, *, bounded: bool) -> None:
             trace('node destroyed')
         except BaseException:
             if timer is not None:  # an error's own exit code, not the watchdog's 0
-                timer.cancel()
-                faulthandler.cancel_dump_traceback_later()
+                for t in timer:
+                    t.cancel()
             raise
     finally:
         for sig, handler in previous.items():
@@ -244,9 +247,63 @@ def _close(node: Node, executor: Executor | None, *, bounded: bool) -> None:
                 signal.signal(sig, handler)
 
 
-def _bound_teardown(name: str, limit: float) -> threading.Timer:
+class _ExitTimer:
+    """Two POSIX timers (``timer_create``, ``SIGEV_THREAD``) whose threads, started by the C library
+    and needing no interpreter lock, call ``perror(message)`` and then ``_exit(0)``: the one way to end
+    a process whose main thread is stuck in C code that holds the interpreter's lock. ``perror``
+    appends ``": "`` and the text of the thread's ``errno`` (0 in a new thread: ``Success``).
+    Without the C library's timers (not glibc), faulthandler ends the process instead, exit code 1.
+    """
+
+    CLOCK_MONOTONIC = 1
+    SIGEV_THREAD = 2
+
+    class _SigEvent(ctypes.Structure):  # struct sigevent, SIGEV_THREAD member (64 bytes on Linux)
+        _fields_ = (
+            ('value', ctypes.c_void_p),
+            ('signo', ctypes.c_int),
+            ('notify', ctypes.c_int),
+            ('function', ctypes.c_void_p),
+            ('attributes', ctypes.c_void_p),
+            ('_pad', ctypes.c_int * 8),
+        )
+
+    def __init__(self, after_s: float, message: str) -> None:
+        self.ids: list[ctypes.c_void_p] = []
+        self.message = ctypes.create_string_buffer(message.encode(errors='replace'))  # lives with self
+        self.libc = None
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            calls = ((after_s, libc.perror, ctypes.addressof(self.message)), (after_s + 0.05, libc._exit, 0))
+            for delay, function, arg in calls:
+                event = self._SigEvent(
+                    value=arg, notify=self.SIGEV_THREAD, function=ctypes.cast(function, ctypes.c_void_p).value
+                )
+                timer = ctypes.c_void_p()
+                if libc.timer_create(self.CLOCK_MONOTONIC, ctypes.byref(event), ctypes.byref(timer)):
+                    raise OSError(ctypes.get_errno(), 'timer_create')
+                self.ids.append(timer)
+                when = (ctypes.c_long * 4)(0, 0, int(delay), int(delay % 1.0 * 1e9))  # struct itimerspec
+                if libc.timer_settime(timer, 0, when, None):
+                    raise OSError(ctypes.get_errno(), 'timer_settime')
+            self.libc = libc
+        except (OSError, AttributeError):
+            self.cancel()
+            faulthandler.dump_traceback_later(after_s, exit=True)
+
+    def cancel(self) -> None:
+        """Disarm the timers (or faulthandler's fallback)."""
+        if self.ids:
+            libc = ctypes.CDLL(None)
+            for timer in self.ids:
+                libc.timer_delete(timer)
+            self.ids = []
+        faulthandler.cancel_dump_traceback_later()
+
+
+def _bound_teardown(name: str, limit: float) -> tuple[threading.Timer, _ExitTimer]:
     """End the process with exit code 0 if the DDS teardown has not ended it ``limit`` s from now
-    (see :data:`TEARDOWN_LIMIT`)."""
+    (see :data:`TEARDOWN_LIMIT`); :data:`FALLBACK_AFTER` later from outside the interpreter."""
 
     def expire() -> None:
         print(
@@ -259,5 +316,9 @@ def _bound_teardown(name: str, limit: float) -> threading.Timer:
     timer = threading.Timer(limit, expire)
     timer.daemon = True
     timer.start()
-    faulthandler.dump_traceback_later(limit + FALLBACK_AFTER, exit=True)
-    return timer
+    fallback = _ExitTimer(
+        limit + FALLBACK_AFTER,
+        f'{name}: DDS teardown blocked with the interpreter lock held {limit + FALLBACK_AFTER:g} s after '
+        'the node closed; ending the process, nothing of the node is lost; exit status',
+    )
+    return timer, fallback
