@@ -48,6 +48,16 @@ class Busy(Node):
         time.sleep(0.3)  # a bounded close (a recorder draining) that a second signal must not cut
         print('closed', flush=True)
 
+if '--stuck-context-holding-the-gil' in sys.argv:  # the context's destruction, after the node's
+    import gc, rclpy.context
+
+    def stuck(self):
+        gc.collect()
+        junk = [bytes(200) for _ in range(10000)]  # reuse what was freed
+        __import__('ctypes').PyDLL(None).sleep(60)
+
+    rclpy.context.Context.destroy = stuck
+
 sys.exit(run(Busy, name='busy'))
 """
 
@@ -140,6 +150,19 @@ def test_a_teardown_stuck_holding_the_interpreter_lock_still_ends_with_0():
     ), err
     assert 'Traceback' not in err and 'most recent call first' not in err, err
     assert took < 10.0, took
+
+
+def test_a_context_destruction_stuck_holding_the_interpreter_lock_is_bounded_too():
+    """The teardown goes on after the node (the context, with the DDS participant): the same bound
+    holds there, and its line is whole (the C library reads it from a buffer that must still live)."""
+    proc = start('--stuck-context-holding-the-gil')
+    wait_ready(proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert (
+        err.strip().splitlines()[-1].startswith('busy: DDS teardown blocked with the interpreter lock held')
+    ), err
 
 
 def test_a_genuine_error_keeps_its_exit_code():

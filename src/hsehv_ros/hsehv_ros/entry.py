@@ -247,6 +247,11 @@ def _close(node: Node, executor: Executor | None, *, bounded: bool) -> None:
                 signal.signal(sig, handler)
 
 
+_armed: list[_ExitTimer] = []
+"""The armed :class:`_ExitTimer` objects, alive until the process ends (the teardown goes on after
+:func:`_close` returns: the context is destroyed in :func:`_run`)."""
+
+
 class _ExitTimer:
     """Two POSIX timers (``timer_create``, ``SIGEV_THREAD``) whose threads, started by the C library
     and needing no interpreter lock, call ``perror(message)`` and then ``_exit(0)``: the one way to end
@@ -321,4 +326,5 @@ def _bound_teardown(name: str, limit: float) -> tuple[threading.Timer, _ExitTime
         f'{name}: DDS teardown blocked with the interpreter lock held {limit + FALLBACK_AFTER:g} s after '
         'the node closed; ending the process, nothing of the node is lost; exit status',
     )
+    _armed.append(fallback)  # its message buffer is read by the C library: kept until the process ends
     return timer, fallback
