@@ -151,3 +151,40 @@ def test_lqr_recovers_from_a_bad_first_sample():
     for _ in range(20):
         f = ctl.step(reading(ay=0.01, gap=(1e-4,) * 4))
     assert np.all(np.isfinite(f)) and np.max(np.abs(f)) > 0.0
+
+
+@pytest.mark.parametrize('name', ['map', 'lqr_map'])
+def test_the_map_looks_ahead_by_the_actuator_it_is_given(name):
+    """preview_s = delay + 1/(2 pi bandwidth) of the actuator given, for map as for lqr_map (was: map
+    always took the default 2 ms / 20 Hz actuator, whatever --actuator-delay and -bandwidth said)."""
+    from hsehv_control.evaluate import evaluate, make_rail
+
+    ev = evaluate(
+        car=KLK2,
+        controller=name,
+        rail=make_rail('guide_rail', seed=0, travel=25.0),
+        speed=7.0,
+        travel=25.0,
+        delay_s=0.01,
+        bandwidth_hz=5.0,
+    )
+    assert ev.options['preview_s'] == pytest.approx(0.01 + 1.0 / (2.0 * np.pi * 5.0))
+
+
+def test_minus_one_is_automatic_where_the_default_is_and_nowhere_else():
+    """The node's parameters document -1 as "automatic" (skyhook gain, map preview); the library takes
+    it too (was: "must be finite and >= 0"); other negative values stay refused."""
+    sky = make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0, options={'gain': -1.0})
+    assert sky.options['gain'] == pytest.approx(0.7 * np.sqrt(KLK2.k * KLK2.m))
+    with pytest.raises(ControllerError, match='gain must be finite and >= 0 \\(or -1: automatic\\)'):
+        make_controller('skyhook', car=KLK2, dt=DT, force_limit=300.0, options={'gain': -2.0})
+    with pytest.raises(ControllerError, match='force_weight must be finite and >= 0, got -1.0'):
+        make_controller('lqr', car=KLK2, dt=DT, force_limit=300.0, options={'force_weight': -1.0})
+
+
+def test_a_missing_map_names_the_ways_to_give_one():
+    for name in ('map', 'lqr_map'):
+        with pytest.raises(ControllerError) as err:
+            make_controller(name, car=KLK2, dt=DT, force_limit=300.0)
+        assert '--map-from-ride' not in str(err.value)
+        assert '--rail-map FILE' in str(err.value) and 'rail_map' in str(err.value)

@@ -31,7 +31,8 @@ def resimulate(car, data):
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ (k * G), -Mi @ (c * G)]])
     Bw = np.vstack([np.zeros((2, 8)), np.hstack([Mi @ B * k, Mi @ B * c])])
     Bf = np.vstack([np.zeros((2, 4)), Mi @ B])
-    t, w, f, z0 = data[:, 0], data[:, 1:9], data[:, 9:13], data[0, 13:17]
+    # the trace's state columns: y, y', theta, theta' (TRACE_COLUMNS); the model's: y, theta, y', theta'
+    t, w, f, z0 = data[:, 0], data[:, 1:9], data[:, 9:13], data[0, [13, 15, 14, 16]]
     _, _, z_rail = signal.lsim((A, Bw, np.eye(4), np.zeros((4, 8))), w, t, X0=z0, interp=True)
     _, _, z_force = signal.lsim((A, Bf, np.eye(4), np.zeros((4, 4))), f, t, interp=False)
     z = z_rail + z_force
@@ -61,10 +62,15 @@ def test_trace_agrees_with_an_independent_resimulation(tmp_path, controller):
     assert np.allclose(np.diff(data[:, 0]), 1e-3)
     assert np.max(np.abs(data[:, 9:13])) > 1.0  # the controller did push
     plant = type(KLK2)(**(KLK2.as_dict() | {'k': 120000.0}))
-    z, ay = resimulate(plant, data)
-    for col, name in ((13, 'y_m'), (15, 'theta_rad'), (14, 'yd_m_s'), (16, 'thetad_rad_s')):
-        ref = data[:, col]
-        assert np.max(np.abs(z[:, col - 13] - ref)) <= 1e-6 * np.max(np.abs(ref)), name
+    z, ay = resimulate(plant, data)  # z: [y, theta, y', theta']
+    for name, i in (('y_m', 0), ('theta_rad', 1), ('yd_m_s', 2), ('thetad_rad_s', 3)):
+        ref = data[:, header.index(name)]
+        assert np.max(np.abs(z[:, i] - ref)) <= 1e-6 * np.max(np.abs(ref)), name
+    # each rate column is the derivative of its displacement column (was: theta's column was y's rate)
+    for pos, rate in (('y_m', 'yd_m_s'), ('theta_rad', 'thetad_rad_s')):
+        slope = np.gradient(data[:, header.index(pos)], data[:, 0])
+        ref = data[:, header.index(rate)]
+        assert np.max(np.abs(slope - ref)) <= 0.02 * np.max(np.abs(ref)), (pos, rate)
     assert np.max(np.abs(ay - data[:, 17])) <= 1e-6 * np.max(np.abs(data[:, 17]))
     out = json.loads(done.stdout)
     assert out['plant']['k'] == 120000.0 and out['car']['k'] == KLK2.k

@@ -107,3 +107,36 @@ def test_tune_shoes_reports_the_given_cars_passive():
     )
     assert res.variables == ['gain', 'k', 'c'] and res.notes
     assert res.passive == evaluate(controller='none', **ride()).passive.a95
+
+
+def test_tuned_shoes_keep_the_plants_mismatch(monkeypatch):
+    """With tune_shoes, the controller is designed on the tuned shoes of the car it is given; the plant
+    keeps its difference from that car (its k and c the tuned ones times plant/car), so the design
+    never rides on the plant's true shoes (was: the plant's k and c set to the design's, the mismatch
+    gone and the controller designed on the plant's true k and c)."""
+    from dataclasses import replace
+
+    from hsehv_control import tune
+
+    seen = []
+
+    def fake_evaluate(**kw):
+        seen.append((kw['car'], kw['plant']))
+        raise ControllerError('stop here')
+
+    monkeypatch.setattr(tune, 'evaluate', fake_evaluate)
+    plant = replace(KLK2, k=1.2 * KLK2.k, c=0.7 * KLK2.c, m=1.1 * KLK2.m)
+    problem = tune.ControllerProblem(
+        controller='skyhook',
+        bounds={'gain': (100.0, 10000.0), 'k': (5e4, 5e5), 'c': (500.0, 5000.0)},
+        ride=ride(plant=plant),
+        options=None,
+        objective='a95',
+        effort='peak',
+        shoes=('k', 'c'),
+    )
+    problem.one(np.log10([1000.0, 2.0e5, 2000.0]))
+    car, rode = seen[0]
+    assert (car.k, car.c) == pytest.approx((2.0e5, 2000.0))
+    assert (rode.k, rode.c) == pytest.approx((2.0e5 * 1.2, 2000.0 * 0.7))
+    assert rode.m == plant.m and car.m == KLK2.m

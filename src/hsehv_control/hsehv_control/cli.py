@@ -44,10 +44,18 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
     """The car, plant, ride, actuator and sensor arguments of evaluate and tune."""
     car = p.add_argument_group('the car the controller is designed for (default: KLK2, Table 1)')
     for name, unit in (('m', 'kg'), ('J', 'kg m^2'), ('k', 'N/m'), ('c', 'N s/m'), ('l1', 'm'), ('l2', 'm')):
-        car.add_argument(f'--{name}', type=finite, default=getattr(KLK2, name), help=f'[{unit}]')
+        car.add_argument(
+            f'--{name}', type=finite, default=getattr(KLK2, name), help=f'[{unit}] (default %(default)g)'
+        )
     plant = p.add_argument_group('the plant ridden (default: the same car): a mismatch')
-    for name in ('m', 'J', 'k', 'c'):
-        plant.add_argument(f'--plant-{name}', type=finite, default=None, metavar=name.upper())
+    for name, unit in (('m', 'kg'), ('J', 'kg m^2'), ('k', 'N/m'), ('c', 'N s/m')):
+        plant.add_argument(
+            f'--plant-{name}',
+            type=finite,
+            default=None,
+            metavar=name.upper(),
+            help=f'[{unit}] (default: --{name})',
+        )
     ride = p.add_argument_group('the ride')
     ride.add_argument('--speed', type=finite, default=KLK2_RATED_SPEED, help='[m/s] (default %(default)g)')
     ride.add_argument('--travel', type=positive, default=150.0, help='[m] (default %(default)g)')
@@ -57,7 +65,7 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
         default='guide_rail',
         help="guide_rail: the ride case's realistic rail (default)",
     )
-    ride.add_argument('--rail-seed', type=int, default=0, metavar='N')
+    ride.add_argument('--rail-seed', type=int, default=0, metavar='N', help='seed of the rail (default 0)')
     ride.add_argument('--dt', type=positive, default=1.0e-3, help='loop period [s] (default %(default)g)')
     ride.add_argument(
         '--settle',
@@ -87,9 +95,21 @@ def add_ride_arguments(p: argparse.ArgumentParser) -> None:
         metavar='HZ',
         help='[Hz] (default %(default)g)',
     )
-    act.add_argument('--ay-noise', type=non_negative, default=DEFAULT_AY_NOISE, help='[m/s^2 rms]')
-    act.add_argument('--atheta-noise', type=non_negative, default=DEFAULT_ATHETA_NOISE, help='[rad/s^2 rms]')
-    act.add_argument('--gap-noise', type=non_negative, default=DEFAULT_GAP_NOISE, help='[m rms]')
+    act.add_argument(
+        '--ay-noise',
+        type=non_negative,
+        default=DEFAULT_AY_NOISE,
+        help='accelerometer noise [m/s^2 rms, not mg] (default %(default).3g: 0.3 mg)',
+    )
+    act.add_argument(
+        '--atheta-noise',
+        type=non_negative,
+        default=DEFAULT_ATHETA_NOISE,
+        help='[rad/s^2 rms] (default %(default)g)',
+    )
+    act.add_argument(
+        '--gap-noise', type=non_negative, default=DEFAULT_GAP_NOISE, help='[m rms] (default %(default)g)'
+    )
     act.add_argument('--sensor-seed', type=int, default=0, metavar='N')
 
 
@@ -137,7 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='command', required=True, parser_class=OneLineParser)
     ev = sub.add_parser('evaluate', help='one ride, passive and with a controller')
     add_ride_arguments(ev)
-    ev.add_argument('--controller', choices=CONTROLLERS, default='lqr')
+    ev.add_argument(
+        '--controller', choices=CONTROLLERS, default='lqr', help='(default %(default)s; lqr is an LQG)'
+    )
     ev.add_argument(
         '--option',
         type=key_value,
@@ -252,7 +274,12 @@ def add_tune_parser(sub) -> None:
     tp = sub.add_parser('tune', help='NSGA-II over the controller options: ride quality against force')
     add_ride_arguments(tp)
     tp.set_defaults(travel=40.0)
-    tp.add_argument('--controller', choices=tuple(DEFAULT_VARIABLES), default='lqr')
+    tp.add_argument(
+        '--controller',
+        choices=tuple(DEFAULT_VARIABLES),
+        default='lqr',
+        help='(default %(default)s; lqr is an LQG)',
+    )
     tp.add_argument(
         '--var',
         type=key_range,
@@ -272,9 +299,9 @@ def add_tune_parser(sub) -> None:
     tp.add_argument('--tune-shoes', action='store_true', help="also tune the shoes' k and c")
     tp.add_argument('--objective', choices=('a95', 'max_pkpk'), default='a95')
     tp.add_argument('--effort', choices=('peak', 'rms'), default='peak')
-    tp.add_argument('--pop-size', type=int, default=8)
-    tp.add_argument('--generations', type=int, default=4)
-    tp.add_argument('--seed', type=int, default=0)
+    tp.add_argument('--pop-size', type=int, default=8, help='NSGA-II population (default %(default)s)')
+    tp.add_argument('--generations', type=int, default=4, help='NSGA-II generations (default %(default)s)')
+    tp.add_argument('--seed', type=int, default=0, help='seed of the search (default %(default)s)')
     tp.add_argument('--json', action='store_true', help='print one JSON object')
 
 

@@ -88,8 +88,10 @@ class Controller:
             except (TypeError, ValueError):
                 msg = f'{self.name}: option {key} must be a number, got {value!r}'
                 raise ControllerError(msg) from None
-            if not math.isfinite(value) or value < 0.0:
-                msg = f'{self.name}: option {key} must be finite and >= 0, got {value!r}'
+            automatic = self.defaults[key] < 0.0  # -1: worked out by the design
+            if not math.isfinite(value) or (value < 0.0 and not (automatic and value == self.defaults[key])):
+                also = f' (or {self.defaults[key]:g}: automatic)' if automatic else ''
+                msg = f'{self.name}: option {key} must be finite and >= 0{also}, got {value!r}'
                 raise ControllerError(msg)
             opts[key] = value
         self.options = opts
@@ -129,8 +131,8 @@ class Skyhook(Controller):
 
     name = 'skyhook'
     defaults = {'gain': -1.0, 'highpass_hz': 0.1}
-    """``gain``: skyhook damping per shoe [N s/m] (negative: 0.7 of critical on the car's
-    translation, sqrt(k m) 0.7); ``highpass_hz``: corner of the leaky integration [Hz]."""
+    """``gain``: skyhook damping per shoe [N s/m] (-1: 0.7 of critical on the car's
+    translation, 0.7 sqrt(k m)); ``highpass_hz``: corner of the leaky integration [Hz]."""
 
     def design(self) -> None:
         car = self.car
@@ -157,18 +159,29 @@ class MapFeedforward(Controller):
     """Cancel the spring and damper forces of the mapped rail, looked ahead by ``preview_s``."""
 
     name = 'map'
-    defaults = {'preview_s': -1.0, 'map_gain': 1.0}
-    """``preview_s``: look-ahead [s] (negative: the actuator's delay plus its lag's time constant);
-    ``map_gain``: fraction of the mapped force cancelled [1]."""
+    defaults = {
+        'preview_s': -1.0,
+        'map_gain': 1.0,
+        'delay_s': DEFAULT_DELAY_S,
+        'bandwidth_hz': DEFAULT_BANDWIDTH_HZ,
+    }
+    """``preview_s``: look-ahead [s] (-1: the actuator's delay plus its lag's time constant);
+    ``map_gain``: fraction of the mapped force cancelled [1]; ``delay_s`` [s] and ``bandwidth_hz``
+    [Hz]: the actuator assumed."""
 
     def design(self) -> None:
         if self.rail_map is None:
-            msg = f'{self.name}: needs a rail map (an earlier ride: --rail-map FILE or --map-from-ride)'
+            msg = (
+                f'{self.name}: needs a rail map from an earlier ride '
+                '(--rail-map FILE; the node: its rail_map parameter)'
+            )
             raise ControllerError(msg)
         if self.options['preview_s'] < 0.0:
-            delay = self.options.get('delay_s', DEFAULT_DELAY_S)
-            bw = self.options.get('bandwidth_hz', DEFAULT_BANDWIDTH_HZ)
-            self.options['preview_s'] = delay + 1.0 / (2.0 * math.pi * bw)
+            if self.options['bandwidth_hz'] <= 0.0:
+                raise ControllerError(f'{self.name}: bandwidth_hz must be > 0')
+            self.options['preview_s'] = self.options['delay_s'] + 1.0 / (
+                2.0 * math.pi * self.options['bandwidth_hz']
+            )
 
     def feedforward(self, reading: SensorReading) -> np.ndarray:
         h = reading.car_height + reading.car_speed * self.options['preview_s']
@@ -219,7 +232,10 @@ class LQG(Controller):
             msg = f'{self.name}: speed and bandwidth_hz must be > 0'
             raise ControllerError(msg)
         if self.uses_map and self.rail_map is None:
-            msg = f'{self.name}: needs a rail map (an earlier ride: --rail-map FILE or --map-from-ride)'
+            msg = (
+                f'{self.name}: needs a rail map from an earlier ride '
+                '(--rail-map FILE; the node: its rail_map parameter)'
+            )
             raise ControllerError(msg)
         sys_ = CarSystem(car)
         h = sys_.h

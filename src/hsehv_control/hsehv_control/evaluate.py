@@ -237,10 +237,11 @@ def evaluate(
             f'measured by its sensors (noise seed {sensor_seed + MAP_SEED_OFFSET})'
         )
     opts = dict(options or {})
-    if controller in ('lqr', 'lqr_map'):
-        opts.setdefault('speed', abs(float(speed)))
+    if controller in ('lqr', 'map', 'lqr_map'):  # the actuator the design assumes: the one given
         opts.setdefault('delay_s', float(delay_s))
         opts.setdefault('bandwidth_hz', float(bandwidth_hz))
+    if controller in ('lqr', 'lqr_map'):
+        opts.setdefault('speed', abs(float(speed)))
     ctl = make_controller(
         controller, car=car, dt=dt, force_limit=force_limit, options=opts, rail_map=rail_map
     )
@@ -261,7 +262,8 @@ def evaluate(
 
 def trace_rows(result: ActiveResult) -> np.ndarray:
     """The trace of a ride, one row per sample, columns :data:`TRACE_COLUMNS`."""
-    return np.column_stack([result.t, result.u, result.v, result.force, result.state, result.ay])
+    state = result.state[:, [0, 2, 1, 3]]  # the plant's [y, theta, y', theta'] in the columns' order
+    return np.column_stack([result.t, result.u, result.v, result.force, state, result.ay])
 
 
 def write_trace(path: str | Path, result: ActiveResult) -> Path:

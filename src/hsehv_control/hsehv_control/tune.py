@@ -126,8 +126,12 @@ class ControllerProblem(Problem):
         shoe = {n: values.pop(n) for n in self.shoes}
         opts.update(values)
         if shoe:
-            kw['car'] = replace(kw['car'], **shoe)
-            kw['plant'] = replace(kw.get('plant') or self.ride['car'], **shoe)
+            # the design gets the tuned shoes; the plant keeps its difference from the car it was given
+            car, plant = self.ride['car'], self.ride.get('plant') or self.ride['car']
+            kw['car'] = replace(car, **shoe)
+            kw['plant'] = replace(
+                plant, **{n: v * getattr(plant, n) / getattr(car, n) for n, v in shoe.items()}
+            )
         key = tuple(sorted(shoe.items()))
         if self.cancel is not None and self.cancel():
             msg = f'{self.controller}: tuning cancelled after {self.evaluations} rides'
@@ -180,10 +184,11 @@ def tune_controller(
     """Tune ``controller`` on the ride ``ride`` (the keyword arguments of
     :func:`hsehv_control.evaluate.evaluate` but the controller's: car, plant, rail, speed, travel,
     force_limit, ...). ``variables``: option -> (low, high), default :data:`DEFAULT_VARIABLES`;
-    ``tune_shoes`` adds the shoes' k and c (car and plant alike). ``weight``: hsehv_core.pareto.select's
-    lambda on the ride objective for the chosen design. ``progress(generation, evaluations)`` is
-    called after every generation; ``cancel()`` is asked before every ride (true: TuneCancelled).
-    ``shoe_bounds``: the k and c bounds of ``tune_shoes`` (default :data:`SHOE_VARIABLES`)."""
+    ``tune_shoes`` adds the shoes' k and c (the plant's differ from them as the plant's from the
+    car's). ``weight``: hsehv_core.pareto.select's lambda on the ride objective for the chosen design.
+    ``progress(generation, evaluations)`` is called after every generation; ``cancel()`` is asked
+    before every ride (true: TuneCancelled). ``shoe_bounds``: the k and c bounds of ``tune_shoes``
+    (default :data:`SHOE_VARIABLES`)."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.optimize import minimize
 
