@@ -78,6 +78,16 @@ def wait_ready(proc, timeout=20.0):
     assert line.strip() == 'ready' or time.monotonic() > deadline, line
 
 
+def stop_stuck(flag: str) -> tuple[int, str, str, float]:
+    """Start the node with ``flag``, Ctrl-C it once ready: (exit code, stdout, stderr, seconds to end)."""
+    proc = start(flag)
+    wait_ready(proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    t0 = time.monotonic()
+    out, err = proc.communicate(timeout=30)
+    return proc.returncode, out, err, time.monotonic() - t0
+
+
 def test_startup_error_is_one_line_exit_2():
     proc = start('--bad')
     out, err = proc.communicate(timeout=30)
@@ -116,13 +126,8 @@ def test_signal_while_the_node_is_built_still_closes_it(sig):
 def test_a_teardown_that_never_returns_is_bounded_after_close():
     """Fast DDS can deadlock while a participant is destroyed (hsehv_ros.entry.TEARDOWN_LIMIT): once
     the node has closed, the process ends with its exit code and one line, not never."""
-    proc = start('--stuck-teardown')
-    wait_ready(proc)
-    os.killpg(proc.pid, signal.SIGINT)
-    t0 = time.monotonic()
-    out, err = proc.communicate(timeout=30)
-    took = time.monotonic() - t0
-    assert proc.returncode == 0, err
+    code, out, err, took = stop_stuck('--stuck-teardown')
+    assert code == 0, err
     assert 'closed' in out and 'DDS teardown not finished 1 s after the node closed' in err, err
     assert 'Traceback' not in err, err
     assert took < 10.0, took  # a bound, not the 60 s of the stuck call
@@ -132,13 +137,8 @@ def test_a_teardown_stuck_holding_the_interpreter_lock_still_ends_with_0():
     """The same deadlock inside a call that keeps the GIL (rclpy's destroy_node into rmw, seen 1 in
     30 graph stops): no Python thread can run, so the watchdog is a POSIX timer whose thread calls
     _exit(0) (was: faulthandler's fallback, exit code 1 and the stacks, a stop counted unclean)."""
-    proc = start('--stuck-teardown-holding-the-gil')
-    wait_ready(proc)
-    os.killpg(proc.pid, signal.SIGINT)
-    t0 = time.monotonic()
-    out, err = proc.communicate(timeout=30)
-    took = time.monotonic() - t0
-    assert proc.returncode == 0, err
+    code, out, err, took = stop_stuck('--stuck-teardown-holding-the-gil')
+    assert code == 0, err
     assert 'closed' in out, out
     assert (
         err.strip()
@@ -155,11 +155,8 @@ def test_a_teardown_stuck_holding_the_interpreter_lock_still_ends_with_0():
 def test_a_context_destruction_stuck_holding_the_interpreter_lock_is_bounded_too():
     """The teardown goes on after the node (the context, with the DDS participant): the same bound
     holds there, and its line is whole (the C library reads it from a buffer that must still live)."""
-    proc = start('--stuck-context-holding-the-gil')
-    wait_ready(proc)
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
+    code, _, err, _ = stop_stuck('--stuck-context-holding-the-gil')
+    assert code == 0, err
     assert (
         err.strip().splitlines()[-1].startswith('busy: DDS teardown blocked with the interpreter lock held')
     ), err
