@@ -51,6 +51,13 @@ CONTROLLERS = ('none', 'skyhook', 'lqr', 'map', 'lqr_map')
 """Controller names, in order of the figures."""
 
 
+def _no_map(name: str) -> ControllerError:
+    """The error of a map controller given no rail map."""
+    return ControllerError(
+        f'{name}: needs a rail map from an earlier ride (--rail-map FILE; the node: its rail_map parameter)'
+    )
+
+
 class Controller:
     """Base: ``reset()`` for a new run, ``step(reading) -> forces (4,) [N]`` within +-force_limit."""
 
@@ -171,11 +178,7 @@ class MapFeedforward(Controller):
 
     def design(self) -> None:
         if self.rail_map is None:
-            msg = (
-                f'{self.name}: needs a rail map from an earlier ride '
-                '(--rail-map FILE; the node: its rail_map parameter)'
-            )
-            raise ControllerError(msg)
+            raise _no_map(self.name)
         if self.options['preview_s'] < 0.0:
             if self.options['bandwidth_hz'] <= 0.0:
                 raise ControllerError(f'{self.name}: bandwidth_hz must be > 0')
@@ -232,11 +235,7 @@ class LQG(Controller):
             msg = f'{self.name}: speed and bandwidth_hz must be > 0'
             raise ControllerError(msg)
         if self.uses_map and self.rail_map is None:
-            msg = (
-                f'{self.name}: needs a rail map from an earlier ride '
-                '(--rail-map FILE; the node: its rail_map parameter)'
-            )
-            raise ControllerError(msg)
+            raise _no_map(self.name)
         sys_ = CarSystem(car)
         h = sys_.h
         leak = 2.0 * math.pi * o['leak_hz']

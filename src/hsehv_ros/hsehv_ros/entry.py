@@ -276,7 +276,6 @@ class _ExitTimer:
     def __init__(self, after_s: float, message: str) -> None:
         self.ids: list[ctypes.c_void_p] = []
         self.message = ctypes.create_string_buffer(message.encode(errors='replace'))  # lives with self
-        self.libc = None
         try:
             libc = ctypes.CDLL(None, use_errno=True)
             calls = ((after_s, libc.perror, ctypes.addressof(self.message)), (after_s + 0.05, libc._exit, 0))
@@ -291,7 +290,6 @@ class _ExitTimer:
                 when = (ctypes.c_long * 4)(0, 0, int(delay), int(delay % 1.0 * 1e9))  # struct itimerspec
                 if libc.timer_settime(timer, 0, when, None):
                     raise OSError(ctypes.get_errno(), 'timer_settime')
-            self.libc = libc
         except (OSError, AttributeError):
             self.cancel()
             faulthandler.dump_traceback_later(after_s, exit=True)
