@@ -264,3 +264,66 @@ def test_bad_start_parameters_exit_2_with_one_line(executable, ros_env_for, pack
     assert rc == 2, out
     assert len(lines) == 1 and lines[0].startswith(f'{exe}: ') and needle in lines[0], out
     assert 'Traceback' not in out
+
+
+def test_a_refused_answer_is_sent_once_the_writer_takes_it(ros_domain, capfd):
+    """guide/force refused by its writer (the simulator behind): the controller waits and sends that
+    answer once the writer takes it; every sample is answered once, in order, the wait said once.
+    In one process (rclpy context of its own): the lockstep node and a probe that asks sample by sample."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    from hsehv_control.nodes.guide_controller import GuideControllerNode
+
+    left = {'n': 3}
+
+    class Refusing:
+        """The node's publisher, refusing the answer to sample 5 three times."""
+
+        def __init__(self, real) -> None:
+            self.real = real
+
+        def __getattr__(self, name: str):
+            return getattr(self.real, name)
+
+        def publish(self, msg) -> None:
+            if msg.sequence == 5 and left['n']:
+                left['n'] -= 1
+                raise _rclpy.RCLError('Failed to publish: cannot publish data')
+            self.real.publish(msg)
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=ros_domain, args=ros_args('controller:=skyhook'))
+    node = GuideControllerNode(context=context)
+    node.publisher = Refusing(node.publisher)
+    probe = rclpy.create_node('probe', context=context)
+    ask = probe.create_publisher(GuideSensors, 'guide/sensors', LOCKSTEP_QOS)
+    answers: list[int] = []
+    probe.create_subscription(GuideForce, 'guide/force', lambda m: answers.append(m.sequence), LOCKSTEP_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+
+    def spin_until(predicate, timeout: float = 10.0) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not predicate():
+            executor.spin_once(timeout_sec=0.01)
+        return predicate()
+
+    try:
+        assert spin_until(
+            lambda: ask.get_subscription_count() >= 1 and probe.count_publishers('guide/force') >= 1
+        )
+        for seq in range(20):
+            msg = GuideSensors(sequence=seq, dt=1e-3, car_speed=7.0, gap=np.zeros(4))
+            msg.header.stamp.nanosec = seq * 1_000_000
+            ask.publish(msg)
+            assert spin_until(lambda s=seq: len(answers) > s), (seq, answers)
+    finally:
+        node.close()
+        executor.shutdown()
+        for n in (probe, node):
+            n.destroy_node()
+        rclpy.shutdown(context=context)
+    assert answers == list(range(20)) and left['n'] == 0
+    err = capfd.readouterr().err
+    assert err.count('guide/force: publish refused') == 1 and 'cannot publish data' in err, err

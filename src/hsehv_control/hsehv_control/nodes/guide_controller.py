@@ -153,8 +153,8 @@ def build(values: dict[str, Any], *, dt: float, rail_map: RailMap | None) -> Con
 class GuideControllerNode(Node):
     """Answers every GuideSensors with one GuideForce, on a lockstep thread of its own."""
 
-    def __init__(self) -> None:
-        super().__init__(NAME)
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NAME, **kwargs)
         self.params = Parameters(
             self, SPECS, package='hsehv_control', config_file='guide_controller.yaml', on_change=self._check
         )
