@@ -462,3 +462,17 @@ def test_rail_events_are_rail_features_not_noise(seed: int) -> None:
         assert peaks == sorted(peaks, reverse=True)
     for e in rail_events:
         assert e.snr > 0 and 2 <= e.n_runs <= e.n_runs_passing <= 3
+
+
+@pytest.mark.slow
+def test_white_noise_gives_no_mode_across_seeds() -> None:
+    """Sensor noise alone, seed after seed, gives no mode (was: 7 of 60 records of 36 s at 256 Hz gave
+    one, e.g. 11.79 Hz zeta 0.009 at seed 5; a simulated ride's x, noise only, gave 3.12 Hz)."""
+    from hsehv_analysis.diagnosis.modal import estimate_modes
+
+    fs = 256.0
+    for seed in (5, 16, 18, 22, 26, 35, 52):  # the seeds that gave a mode
+        x = 0.0005 * 9.80665 * np.random.default_rng(seed).standard_normal(int(36 * fs))
+        modes, notes = estimate_modes([(x, 1)], fs, axis='x', speed=7.0)
+        assert modes == [], (seed, modes)
+        assert any(n.startswith('modes x:') for n in notes), (seed, notes)

@@ -108,6 +108,11 @@ class ModalOptions:
     """BIC advantage the best model needs over the model without modes (10: strong evidence) [1]."""
     max_relative_uncertainty: float = 0.1
     """Modes whose frequency uncertainty exceeds this fraction of their frequency are not reported [1]."""
+    max_zeta_relative_uncertainty: float = 0.5
+    """Modes whose damping uncertainty exceeds this fraction of their damping are not reported [1]: on
+    white noise alone (36 s at 256 Hz, seeds 0-59) 7 records gave a mode, its damping uncertain by
+    52 % to 640 %, a chance peak of the periodogram; the true modes of the simulated rides in the
+    tests come out uncertain by 10-35 % (about sqrt(1 / (2 pi f zeta T)) for a record of T s)."""
 
 
 @dataclass
@@ -408,6 +413,13 @@ def estimate_modes(
             notes.append(
                 f'modes {axis}: a fitted mode at {f_i:.2f} Hz is not resolved (uncertainty '
                 f'{f_std:.2f} Hz > {100 * options.max_relative_uncertainty:g} %): not reported'
+            )
+            continue
+        if not z_std <= options.max_zeta_relative_uncertainty * z:
+            notes.append(
+                f'modes {axis}: a peak at {f_i:.2f} Hz is no resolved mode (damping {z:.3f} +- {z_std:.3f}, '
+                f'more than {100 * options.max_zeta_relative_uncertainty:g} % uncertain): a chance peak of '
+                'the spectrum, not reported'
             )
             continue
         modes_out.append(
