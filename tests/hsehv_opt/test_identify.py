@@ -3,6 +3,8 @@ and a known rail (random FRA irregularity + joint steps + one section off line),
 instrument would (256 Hz, FIR anti-alias, 0.5 mg sensor noise). Acceptance: k within 5 %, c within
 25 %, first mode within 3 %."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -190,3 +192,22 @@ def test_iso_gap_note(measured, simulated, says):
 
     note = iso_gap_note(measured, simulated)
     assert (note is None) if says is None else (f'% {says} the identified car' in note)
+    if says == 'above':  # where to look, with a command this tool does not have as an option
+        assert 'python -m hsehv_analysis RECORDING --diagnose locates them' in note
+
+
+def test_a_50_hz_phone_ride_is_refused_with_the_rate_it_needs(capsys):
+    """The real skyscraper ride (Science Journal, 50 Hz): one line that says what rate the fit needs
+    (was: "50 Hz is too low for a band up to 15 Hz", which 50 Hz covers)."""
+    from hsehv_opt.cli import main
+
+    repo = Path(__file__).resolve().parents[2]
+    path = (
+        repo / '..' / 'shared/data/realdata/elevator/science_journal_skyscraper/skyscrapper_up.csv'
+    ).resolve()
+    if not path.is_file():
+        pytest.skip(f'{path} not found (the shared recordings beside the clone)')
+    assert main(['identify', str(path), '--m', '1535', '--J', '8090', '--l1', '2.8', '--l2', '3.7']) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert 'sample rate 50 Hz is too low: the fit band up to 15 Hz needs at least 60 Hz' in err, err

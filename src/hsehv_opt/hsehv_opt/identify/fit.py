@@ -276,7 +276,8 @@ def iso_gap_note(measured: float, simulated: float) -> str | None:
     if ratio > 1 + ISO_GAP:
         return (
             head + 'above ' + tail + 'events the random rail does not hold (a step, a section off line, a '
-            'knock) set the measured peak (--diagnose locates them); k and c are not affected'
+            'knock) set the measured peak (python -m hsehv_analysis RECORDING --diagnose locates them); '
+            'k and c are not affected'
         )
     if ratio < 1 / (1 + ISO_GAP):
         return (

@@ -44,7 +44,10 @@ def run_spectra(rec, options: IdentifyOptions) -> tuple[list[RunSpectrum], float
         raise IdentificationError(str(exc)) from exc
     fs = float(rec.sample_rate)
     if fs < 4.0 * options.band[1]:
-        raise IdentificationError(f'sample rate {fs:g} Hz is too low for a band up to {options.band[1]:g} Hz')
+        raise IdentificationError(
+            f'sample rate {fs:g} Hz is too low: the fit band up to {options.band[1]:g} Hz needs at least '
+            f'{4.0 * options.band[1]:g} Hz (4 times its top)'
+        )
     t_rel = rec.times - rec.origin
     warnings: list[str] = []
     spectra: list[RunSpectrum] = []
