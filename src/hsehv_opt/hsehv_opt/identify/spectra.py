@@ -114,7 +114,7 @@ def run_spectra(rec, options: IdentifyOptions) -> tuple[list[RunSpectrum], float
     else:
         f_all = spectra[0].f
         noise = float(np.median(spectra[0].psd[f_all >= 0.8 * options.band[1]]))
-        source = f'median PSD of the run above {0.8 * options.band[1]:g} Hz (no rest samples)'
+        source = f'median PSD of the run above {0.8 * options.band[1]:g} Hz (less than 1 s at rest)'
         warnings.append('less than 1 s at rest: noise floor taken from the top of the band')
     return spectra, noise, source, warnings
 
