@@ -476,3 +476,27 @@ def test_white_noise_gives_no_mode_across_seeds() -> None:
         modes, notes = estimate_modes([(x, 1)], fs, axis='x', speed=7.0)
         assert modes == [], (seed, modes)
         assert any(n.startswith('modes x:') for n in notes), (seed, notes)
+
+
+def test_the_figure_says_what_an_event_needs(monkeypatch, tmp_path) -> None:
+    """The height panels' titles give the pk-pk an event needs: the threshold or, when larger, the
+    noise floor times the signal-to-noise ratio required (was: the threshold alone, so a real ride's
+    z panel said ">= 10.2 mg" beside 15-20 mg peaks that were no events, the floor's 33 mg ruling)."""
+    import re
+
+    from hsehv_analysis.diagnosis import diagplot
+    from hsehv_core.units import MG
+
+    rec, _ = modal_ride(impulses=(40.0,), cruise=30.0, seed=11, impulse_gain=400.0)
+    d = diagnose_run(run_of(rec), NO_MODES)
+    figs = []
+    monkeypatch.setattr(diagplot, '_save', lambda fig, directory, name: figs.append(fig) or [])
+    diagplot.plot_run_diagnostics(d, tmp_path)
+    titles = [a.get_title() for a in figs[0].axes if 'events (red)' in a.get_title()]
+    assert len(titles) == 3
+    for axis, title in zip(('x', 'y', 'z'), titles, strict=True):
+        said = float(re.search(r'pk-pk >= ([0-9.]+) mg', title).group(1))
+        need = max(d.event_thresholds[axis], d.noise_floors[axis] * d.event_min_snr[axis]) / MG
+        assert said == pytest.approx(need, abs=0.051), (axis, title)
+        assert all(e.pkpk / MG >= said - 0.051 for e in d.events if e.axis == axis)
+    assert any(d.noise_floors[a] * d.event_min_snr[a] > d.event_thresholds[a] for a in 'xyz')

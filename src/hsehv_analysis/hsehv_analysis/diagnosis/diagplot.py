@@ -3,6 +3,8 @@ against hoistway height, up and down runs overlaid). PNG and PDF, matplotlib's A
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 
 import numpy as np
@@ -108,7 +110,12 @@ def plot_run_diagnostics(diag: RunDiagnostics, directory: Path | str, stem: str 
                 ax.plot(j.height_m, 0.0, '^', color='tab:orange', ms=4)
         title = f'{AXIS_LABEL[axis]}, {AXIS_WEIGHTING_NAME[axis]}-weighted [mg]'
         if thr is not None:
-            title += f'; events (red): pk-pk >= {thr / MG:.1f} mg; jolts: triangles'
+            # what an event needs: the threshold and the signal-to-noise ratio (the larger one rules)
+            need = thr
+            floor, snr = diag.noise_floors.get(axis), diag.event_min_snr.get(axis)
+            if floor is not None and snr is not None and math.isfinite(floor * snr):
+                need = max(thr, floor * snr)
+            title += f'; events (red): pk-pk >= {need / MG:.1f} mg; jolts: triangles'
         ax.set_title(title, fontsize=8)
         ax.set_ylabel('[mg]', fontsize=7)
         ax.tick_params(which='both', labelsize=6)
