@@ -4,7 +4,6 @@ against hoistway height, up and down runs overlaid). PNG and PDF, matplotlib's A
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 
 import numpy as np
