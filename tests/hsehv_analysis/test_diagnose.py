@@ -368,6 +368,9 @@ def test_otis_up_and_down(otis: list[Path], tmp_path: Path) -> None:
     pngs = sorted(p.name for p in tmp_path.glob('*.png'))
     assert 'lift_height.png' in pngs
     assert 'otis_up_1022_000_diagnosis.png' in pngs and 'otis_down_1022_000_diagnosis.png' in pngs
+    # the JSON lists each file's figures, its diagnosis figures with them (were left out)
+    listed = {Path(p).name for f in doc['files'] for p in f['plots']}
+    assert {'otis_up_1022_000_diagnosis.png', 'otis_down_1022_000_diagnosis.pdf'} <= listed, listed
     text = cli(*map(str, otis), '--diagnose')
     assert text.returncode == 0, text.stderr
     assert '== diagnosis across 2 runs' in text.stdout

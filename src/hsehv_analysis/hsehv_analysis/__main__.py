@@ -149,9 +149,10 @@ def main(argv: list[str] | None = None) -> int:
                 files.append({'source': name, 'error': line, 'streams': []})
                 continue
             results.append(res)
-            files.append(res.to_dict())
-            if dopts is not None:
-                diags.append((files[-1], diagnose_file(res, dopts, args.plot)))
+            found = diagnose_file(res, dopts, args.plot) if dopts is not None else None
+            files.append(res.to_dict())  # after the diagnosis: its figures are in res.plots
+            if found is not None:
+                diags.append((files[-1], found))
             for r in res.runs:
                 r.traces = None
             if not args.json:

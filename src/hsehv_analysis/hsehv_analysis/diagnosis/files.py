@@ -21,8 +21,9 @@ from hsehv_analysis.recordings.files import FileResult
 def diagnose_file(
     result: FileResult, options: DiagnosisOptions, plot_dir: str | Path | None = None
 ) -> list[list[RunDiagnostics]]:
-    """Diagnose every run of an analysed input (runs with traces), write their figures into plot_dir,
-    drop the traces. Returns the diagnoses per stream, in the order of ``result.streams``."""
+    """Diagnose every run of an analysed input (runs with traces), write their figures into plot_dir
+    (listed in ``result.plots``), drop the traces. Returns the diagnoses per stream, in the order of
+    ``result.streams``."""
     out = []
     path = Path(result.source)
     for stream in result.streams:
@@ -33,7 +34,7 @@ def diagnose_file(
         for run in stream.runs:
             d = diagnose_run(run, options)
             if plot_dir is not None:
-                plot_run_diagnostics(d, plot_dir, stem=stem)
+                result.plots.extend(plot_run_diagnostics(d, plot_dir, stem=stem))
             run.traces = None
             found.append(d)
         out.append(found)
