@@ -45,6 +45,21 @@ def _clients(node, proc, name='optimiser'):
     node.create_subscription(OptimiseProgress, f'/{name}/progress', progress.append, 1000)
     ok = node.spin_until(lambda: all(c.service_is_ready() for c in clients.values()), 30.0)
     assert ok, f'services did not appear; node output:\n{proc.output()}'
+    # A service can be "ready" for the client before the server has matched the client's response
+    # reader (DDS discovery is not symmetric): a request sent then is served and its answer lost
+    # (seen once in a full run: "no answer in time" for a refused path). One answered round trip per
+    # client, each a request the node refuses at once, before the tests' own requests.
+    warm = [
+        (clients['optimise'], Optimise.Request(population=3)),
+        (clients['evaluate'], Evaluate.Request(k=-1.0)),
+        (clients['cancel'], Trigger.Request()),
+    ]
+    for client, request in warm:
+        for _ in range(10):
+            if node.spin_until(client.call_async(request).done, 3.0):
+                break
+        else:
+            pytest.fail(f'{client.srv_name}: no answer to 10 requests\n{proc.output()}')
     clients['action'] = ActionClient(node, OptimiseAction, f'/{name}/optimise_action')
     assert clients['action'].wait_for_server(timeout_sec=20.0), (
         f'no /{name}/optimise_action\n' + proc.output()

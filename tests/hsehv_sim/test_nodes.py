@@ -505,9 +505,11 @@ def test_a_stopped_simulator_says_what_it_missed(start_node, rclpy_node):
     assert n > STREAM_DEPTH + 10  # one block per sample: more than the writer's history holds
     params = ['motion.travel:=30.0', *TRIP[1:3], 'time_scale:=2.0', 'samples_per_message:=1']
     rail = start_node('hsehv_sim', 'rail_profile', *ros_args(*params, 'wait_for:=[shoe_excitation=2]'))
-    # stopped once the trip has begun (stopped before, it would match rail_profile's writer only
-    # after the trip, and a volatile reader is sent nothing written before it matched)
-    assert rclpy_node.spin_until(lambda: len(got) >= 1, 60), rail.output()
+    # stopped once the simulator has begun the trip (stopped before, it would match rail_profile's
+    # writer only after the trip, and a volatile reader is sent nothing written before it matched;
+    # stopped before its first block, it joins the trip late and ignores it: seen once in a full run,
+    # the test's own first block is no sign that the simulator had its own)
+    assert rclpy_node.spin_until(lambda: 'trip 1 (id' in sim.output(), 60), rail.output() + sim.output()
     sim.proc.send_signal(signal.SIGSTOP)
     try:  # the rest of the trip goes out while the simulator is stopped: rail_profile is not held back
         assert len(got) < n - STREAM_DEPTH - 10, 'stopped too late to overflow the history'
