@@ -22,7 +22,10 @@ def _run(env, *args: str) -> subprocess.CompletedProcess:
 
 def test_the_example_client_gets_a_design_and_says_a_refusal(start_node, ros_env_for):
     proc = start_node('hsehv_opt', 'optimiser')
-    r = _run(ros_env_for, '--population', '20', '--generations', '30', '--seed', '1')
+    args = ('--population', '20', '--generations', '30', '--seed', '1', '--timeout', '60')
+    r = _run(ros_env_for, *args)
+    if r.returncode == 2 and 'no answer' in r.stderr:  # the lost first answer of docs/ros-tools.md
+        r = _run(ros_env_for, *args)
     assert r.returncode == 0, r.stderr + proc.output()[-2000:]
     chosen = r.stdout.splitlines()[0]
     assert chosen.startswith('chosen: k ') and ' N/m, c ' in chosen and '(true model)' in chosen, r.stdout
