@@ -20,16 +20,21 @@ def _run(env, *args: str) -> subprocess.CompletedProcess:
     )
 
 
+def _answered(env, *args: str) -> subprocess.CompletedProcess:
+    """The example's run, once more if its answer was lost (the discovery race of docs/ros-tools.md)."""
+    r = _run(env, *args, '--timeout', '60')
+    if r.returncode == 2 and 'no answer' in r.stderr:
+        r = _run(env, *args, '--timeout', '60')
+    return r
+
+
 def test_the_example_client_gets_a_design_and_says_a_refusal(start_node, ros_env_for):
     proc = start_node('hsehv_opt', 'optimiser')
-    args = ('--population', '20', '--generations', '30', '--seed', '1', '--timeout', '60')
-    r = _run(ros_env_for, *args)
-    if r.returncode == 2 and 'no answer' in r.stderr:  # the lost first answer of docs/ros-tools.md
-        r = _run(ros_env_for, *args)
+    r = _answered(ros_env_for, '--population', '20', '--generations', '30', '--seed', '1')
     assert r.returncode == 0, r.stderr + proc.output()[-2000:]
     chosen = r.stdout.splitlines()[0]
     assert chosen.startswith('chosen: k ') and ' N/m, c ' in chosen and '(true model)' in chosen, r.stdout
     # a request the node refuses: exit 1 and its message, the node still serving
-    r = _run(ros_env_for, '--population', '3')
+    r = _answered(ros_env_for, '--population', '3')
     assert r.returncode == 1 and 'optimise failed:' in r.stderr and 'population' in r.stderr, r.stderr
     assert proc.proc.poll() is None
