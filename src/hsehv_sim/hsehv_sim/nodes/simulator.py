@@ -59,6 +59,12 @@ from ..statespace import CarSystem, point_row
 
 GRAPH_PERIOD = 0.5
 """Wall period of the graph checks: excitation publisher gone, second publishers [s]."""
+MATCH_WAIT = 2.0
+"""Longest wall-clock wait at a trip's first sample for the car/imu and car/state writers to match
+every subscriber the graph shows [s]: a subscriber on the graph is not yet matched by this process's
+writer, and what the writer sends before it matches is never delivered to it (volatile). rail_profile's
+wait_for counts the graph, and its 0.5 s settle time was not always enough on a loaded machine (a
+recorder's bag then lacked the first 0.28 s of the trip)."""
 MISSES_TO_PASSIVE = 2
 """Answers in a row that did not come within answer_timeout before the rest of the trip rides passive."""
 WARN_PERIOD = 5.0
@@ -259,10 +265,26 @@ class SimulatorNode(Node):
         self.active = bool(p['active'])
         if self.active:
             self._start_active(p, car, msg.dt)
+        self._await_matches(msg.trip)
         self.get_logger().info(
             f'trip {msg.trip} (id {msg.trip_id}): k={car.k:g} N/m c={car.c:g} N s/m '
             f'L={car.L:g} m load={car.load:g} kg, dt={msg.dt:g} s' + (', active guide' if self.active else '')
         )
+
+    def _await_matches(self, trip: int) -> None:
+        """Wait (at most :data:`MATCH_WAIT`) until the output writers have matched the subscribers the
+        graph shows, so that they get the trip from its first sample; say so if they did not."""
+        end = time.monotonic() + MATCH_WAIT
+        for pub in (self.imu_pub, self.state_pub):
+            want = self.count_subscribers(pub.topic_name)
+            while pub.get_subscription_count() < want and time.monotonic() < end:
+                time.sleep(0.005)
+            have = pub.get_subscription_count()
+            if have < want:
+                self.get_logger().warning(
+                    f'{pub.topic_name}: {have} of {want} subscribers matched {MATCH_WAIT:g} s into trip '
+                    f'{trip}: the others miss its start (or ask for a QoS the writer does not offer)'
+                )
 
     def _start_active(self, p: dict, car: CarParameters, dt: float) -> None:
         try:
