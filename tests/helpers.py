@@ -96,3 +96,27 @@ def run_to_exit(executable, env: dict[str, str], package: str, exe: str, *params
         out, _ = proc.communicate()
         pytest.fail(f'{exe} {params} did not refuse to start:\n{out[-2000:]}')
     return proc.returncode, out
+
+
+class RefusingPublisher:
+    """Stands in for an rclpy publisher that refuses ``times`` publishes, as a writer whose history is
+    full of unacknowledged messages does (``RCLError`` "cannot publish data"), of the first message
+    for which ``at(msg)`` holds, then takes it. A message taken goes to ``record(msg)`` and, unless
+    ``forward`` is false, to the real publisher; everything else is the real publisher's."""
+
+    def __init__(self, real, *, at, times: int, record=None, forward: bool = True) -> None:
+        self.real, self.at, self.left, self.record, self.forward = real, at, times, record, forward
+
+    def __getattr__(self, name: str):
+        return getattr(self.real, name)
+
+    def publish(self, msg) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        if self.left and self.at(msg):
+            self.left -= 1
+            raise _rclpy.RCLError('Failed to publish: cannot publish data')
+        if self.record is not None:
+            self.record(msg)
+        if self.forward:
+            self.real.publish(msg)

@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from helpers import ros_args, run_to_exit
+from helpers import RefusingPublisher, ros_args, run_to_exit
 
 pytestmark = pytest.mark.ros
 
@@ -271,31 +271,13 @@ def test_a_refused_answer_is_sent_once_the_writer_takes_it(ros_domain, capfd):
     answer once the writer takes it; every sample is answered once, in order, the wait said once.
     In one process (rclpy context of its own): the lockstep node and a probe that asks sample by sample."""
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     from hsehv_control.nodes.guide_controller import GuideControllerNode
-
-    left = {'n': 3}
-
-    class Refusing:
-        """The node's publisher, refusing the answer to sample 5 three times."""
-
-        def __init__(self, real) -> None:
-            self.real = real
-
-        def __getattr__(self, name: str):
-            return getattr(self.real, name)
-
-        def publish(self, msg) -> None:
-            if msg.sequence == 5 and left['n']:
-                left['n'] -= 1
-                raise _rclpy.RCLError('Failed to publish: cannot publish data')
-            self.real.publish(msg)
 
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=ros_domain, args=ros_args('controller:=skyhook'))
     node = GuideControllerNode(context=context)
-    node.publisher = Refusing(node.publisher)
+    node.publisher = RefusingPublisher(node.publisher, at=lambda m: m.sequence == 5, times=3)
     probe = rclpy.create_node('probe', context=context)
     ask = probe.create_publisher(GuideSensors, 'guide/sensors', LOCKSTEP_QOS)
     answers: list[int] = []
@@ -324,6 +306,6 @@ def test_a_refused_answer_is_sent_once_the_writer_takes_it(ros_domain, capfd):
         for n in (probe, node):
             n.destroy_node()
         rclpy.shutdown(context=context)
-    assert answers == list(range(20)) and left['n'] == 0
+    assert answers == list(range(20)) and node.publisher.left == 0
     err = capfd.readouterr().err
     assert err.count('guide/force: publish refused') == 1 and 'cannot publish data' in err, err

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from helpers import ros_args, run_to_exit
+from helpers import RefusingPublisher, ros_args, run_to_exit
 
 pytestmark = pytest.mark.ros
 
@@ -531,31 +531,20 @@ def test_a_refused_publish_keeps_the_block_and_rail_profile_goes_on(ros_domain, 
     time, seen with a simulator slower than time_scale) does not end rail_profile (was: the RCLError
     out of the timer, the node dead mid-trip): the block is sent again on the next tick, every block
     goes out once and in order, and the wait is said once."""
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
     sent: list[int] = []
-    refusals = {'left': 5}
-
-    class Refusing:
-        """The node's publisher, refusing the eighth block five times."""
-
-        def __init__(self, real) -> None:
-            self.real = real
-
-        def __getattr__(self, name: str):
-            return getattr(self.real, name)
-
-        def publish(self, msg) -> None:
-            if len(sent) == 7 and refusals['left']:
-                refusals['left'] -= 1
-                raise _rclpy.RCLError('Failed to publish: cannot publish data')
-            sent.append(msg.first_sequence)
-
     with rail_profile_here(ros_domain) as (node, spin_until):
-        node.publisher = Refusing(node.publisher)
+        # the eighth block refused five times
+        refusing = RefusingPublisher(
+            node.publisher,
+            at=lambda m: len(sent) == 7,
+            times=5,
+            record=lambda m: sent.append(m.first_sequence),
+            forward=False,
+        )
+        node.publisher = refusing
         assert spin_until(lambda: node.trip is not None and node.trip['next'] >= node.trip['t'].size)
         n, block = node.trip['t'].size, int(node.params['samples_per_message'])
-        assert sent == list(range(0, n, block)) and refusals['left'] == 0
+        assert sent == list(range(0, n, block)) and refusing.left == 0
     err = capfd.readouterr().err
     assert err.count('waiting') == 1 and 'cannot publish data' in err, err
 
@@ -565,33 +554,12 @@ def test_a_refused_publish_keeps_the_simulators_output_whole(ros_domain, capfd):
     node waits and sends the refused CarState and Imu once the writer takes them; every block of the
     trip comes out once and in order, every sample's Imu once, and each wait is said once."""
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     from hsehv_sim.nodes.rail_profile import RailProfileNode
     from hsehv_sim.nodes.simulator import SimulatorNode
 
     states: list[tuple[int, int, bool]] = []
     imus: list[int] = []
-    left = {'state': 3, 'imu': 4}
-
-    class Refusing:
-        """A node's publisher, refusing the fifth CarState three times and the 42nd Imu four times."""
-
-        def __init__(self, real, kind: str, at: int, out: list) -> None:
-            self.real, self.kind, self.at, self.out = real, kind, at, out
-
-        def __getattr__(self, name: str):
-            return getattr(self.real, name)
-
-        def publish(self, msg) -> None:
-            if len(self.out) == self.at and left[self.kind]:
-                left[self.kind] -= 1
-                raise _rclpy.RCLError('Failed to publish: cannot publish data')
-            if self.kind == 'state':
-                self.out.append((msg.first_sequence, len(msg.trip_time), msg.trip_end))
-            else:
-                self.out.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-            self.real.publish(msg)
 
     context = rclpy.context.Context()
     rclpy.init(
@@ -599,8 +567,19 @@ def test_a_refused_publish_keeps_the_simulators_output_whole(ros_domain, capfd):
     )
     executor = SingleThreadedExecutor(context=context)
     sim = SimulatorNode(context=context)
-    sim.state_pub = Refusing(sim.state_pub, 'state', 4, states)
-    sim.imu_pub = Refusing(sim.imu_pub, 'imu', 41, imus)
+    # the fifth CarState refused three times, the 42nd Imu four times
+    sim.state_pub = RefusingPublisher(
+        sim.state_pub,
+        at=lambda m: len(states) == 4,
+        times=3,
+        record=lambda m: states.append((m.first_sequence, len(m.trip_time), m.trip_end)),
+    )
+    sim.imu_pub = RefusingPublisher(
+        sim.imu_pub,
+        at=lambda m: len(imus) == 41,
+        times=4,
+        record=lambda m: imus.append(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec),
+    )
     rail = RailProfileNode(context=context)
     for node in (sim, rail):
         executor.add_node(node)
@@ -615,7 +594,7 @@ def test_a_refused_publish_keeps_the_simulators_output_whole(ros_domain, capfd):
             node.destroy_node()
         rclpy.shutdown(context=context)
     assert states and states[-1][2], states
-    assert left == {'state': 0, 'imu': 0}
+    assert sim.state_pub.left == 0 and sim.imu_pub.left == 0
     firsts = [f for f, _, _ in states]
     assert firsts == sorted(set(firsts)) and firsts[0] == 0
     assert all(f + k == g for (f, k, _), g in zip(states, firsts[1:], strict=False))
