@@ -42,8 +42,9 @@ start; an idle tick costs a share of a core) and reset by ~/start_trip and by a 
 GRAPH_PERIOD = 1.0
 """Wall period of the graph checks (a second publisher on shoe_excitation) [s]."""
 SETTLE = 0.5
-"""Wall time between the wanted subscribers appearing on other topics and the first trip [s]: the
-other publishers (the simulator's car/imu) match the new subscriber within that time."""
+"""Wall time between the wanted subscribers appearing on other topics and the first trip [s]: time for
+the other publishers to match them. Not a guarantee under load: the simulator itself waits at a
+trip's first sample until its writers have matched (hsehv_sim.nodes.simulator.MATCH_WAIT)."""
 MAX_SURVEY_BYTES = 50_000_000
 """Largest rail survey file read [bytes]."""
 
